@@ -39,6 +39,7 @@
 pub mod driver;
 pub mod error;
 pub mod integrator;
+pub mod linalg;
 pub mod methods;
 pub mod problems;
 pub mod settings;

@@ -169,22 +169,37 @@ impl<'a> SecondOrderAdapter<'a> {
     fn fill_jacobian(&mut self, t: f64, jac: &mut DMatrix<f64>) -> Result<(), SystemError> {
         let n = self.n;
         self.sys.mass_matrix(t, &self.q, &mut self.m)?;
-        // Per Jacobian (not per f evaluation) a factorization and two solves are acceptable.
-        let chol = self
-            .m
-            .clone()
-            .cholesky()
-            .ok_or_else(|| SystemError::MassMatrix(format!("at t = {t:e}")))?;
-        let mk = chol.solve(&self.k);
-        let mc = chol.solve(&self.c);
-        jac.fill(0.0);
-        for i in 0..n {
-            jac[(i, n + i)] = 1.0;
+        // M⁻¹K and M⁻¹C in place, skipping zero columns (an undamped system has C = 0); the
+        // Cholesky factor overwrites M's buffer, so nothing is allocated per Jacobian.
+        crate::linalg::cholesky_in_place(&mut self.m).map_err(|i| {
+            SystemError::MassMatrix(format!("not positive definite at t = {t:e} (pivot {i})"))
+        })?;
+        for mat in [&mut self.k, &mut self.c] {
+            for col in mat.as_mut_slice().chunks_exact_mut(n) {
+                if col.iter().any(|&x| x != 0.0) {
+                    crate::linalg::cholesky_solve_in_place(&self.m, col);
+                }
+            }
         }
-        for i in 0..n {
-            for j in 0..n {
-                jac[(n + i, j)] = -mk[(i, j)];
-                jac[(n + i, n + j)] = -mc[(i, j)];
+        // J = [[0, I], [−M⁻¹K, −M⁻¹C]], column by column.
+        let n2 = 2 * n;
+        let js = jac.as_mut_slice();
+        js.fill(0.0);
+        for j in 0..n {
+            let col = &mut js[j * n2..(j + 1) * n2];
+            for (x, k) in col[n..]
+                .iter_mut()
+                .zip(&self.k.as_slice()[j * n..(j + 1) * n])
+            {
+                *x = -k;
+            }
+            let col = &mut js[(n + j) * n2..(n + j + 1) * n2];
+            col[j] = 1.0;
+            for (x, c) in col[n..]
+                .iter_mut()
+                .zip(&self.c.as_slice()[j * n..(j + 1) * n])
+            {
+                *x = -c;
             }
         }
         Ok(())

@@ -145,3 +145,32 @@ fn stiff_flexible_joint_all_methods_agree() {
         assert!(d < 1e-4, "{m}: differs from the reference by {d}");
     }
 }
+
+/// RADAU5 reduces its two linear systems to half size for a second-order system (module docs of
+/// `methods::radau5`). The reduction is exact algebra, so the same joint integrated through the
+/// first-order view (full 4 × 4 systems) must take the same path up to rounding: the step counts
+/// agree to 1 % (rounding can tip a step-size decision) and the states to 1e-7, ten times the
+/// requested rtol of 1e-8 on angles of about 3 rad.
+#[test]
+fn radau5_second_order_reduction_matches_full_systems() {
+    let cfg = config(Method::Radau5, 1e-8, 1e-10);
+    let y0 = DVector::zeros(4);
+    let mut sys = FlexJoint::paper();
+    let mut h = SystemHandle::second_order(&mut sys);
+    let reduced = common::solve_with(&cfg, &mut h, 0.0, &y0, 1.0);
+    let mut sys = FlexJoint::paper();
+    let mut adapter = flexkane_integrators::SecondOrderAdapter::new(&mut sys);
+    let mut h = SystemHandle::first_order(&mut adapter);
+    let full = common::solve_with(&cfg, &mut h, 0.0, &y0, 1.0);
+    let (a, b) = (&reduced.summary, &full.summary);
+    println!(
+        "reduced: {} steps, full: {} steps; y = {:?}",
+        a.stats.steps(),
+        b.stats.steps(),
+        a.y.as_slice()
+    );
+    let d = (&a.y - &b.y).amax();
+    assert!(d < 1e-7, "reduced and full RADAU5 differ by {d}");
+    let (sa, sb) = (a.stats.accepted_steps as f64, b.stats.accepted_steps as f64);
+    assert!((sa - sb).abs() <= 0.01 * sb, "steps {sa} vs {sb}");
+}

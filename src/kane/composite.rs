@@ -75,7 +75,7 @@ fn set(m: &mut nalgebra::DMatrix<f64>, j: usize, v: &Vector3<f64>, w: &Vector3<f
 
 /// Assemble `data.mass` from the Jacobians (rotor inertias not included).
 pub(crate) fn assemble(model: &Model, data: &mut Data) {
-    data.mass.fill(0.0);
+    data.mass.as_mut_slice().fill(0.0);
     let q = &data.q;
     for i in 1..model.bodies.len() {
         let body = &model.bodies[i];
@@ -94,7 +94,10 @@ pub(crate) fn assemble(model: &Model, data: &mut Data) {
                 pe += modes.p_tensor[k] * e;
                 let mut y = Vector3::zeros();
                 for j in 0..mn {
-                    y += modes.directions[j] * (modes.mass[(j, k)] * q[ms + j]);
+                    let mjk = modes.mass[(j, k)];
+                    if mjk != 0.0 {
+                        y += modes.directions[j] * (mjk * q[ms + j]);
+                    }
                 }
                 data.ym[k][0] = y;
                 dm += y * (modes.directions[k] * e).transpose();
@@ -103,31 +106,41 @@ pub(crate) fn assemble(model: &Model, data: &mut Data) {
                 Matrix3::identity() * (2.0 * pe.trace() + dm.trace()) - pe - pe.transpose() - dm;
         }
         let sx = skew(&s);
-        let jac = &data.jac[i];
+        // hₖ = ∫ r*×ψₖ dm of the deformed body: depends on the mode only, not on the speed.
+        if let Some(modes) = modes {
+            for k in 0..mn {
+                let hk = so3::axial(&modes.p_tensor[k]) + data.ym[k][0].cross(&modes.directions[k]);
+                data.ym[k][1] = hk;
+            }
+        }
+        let nn = data.mass.nrows();
+        let mass = data.mass.as_mut_slice();
+        let jac = data.jac[i].as_slice();
+        let col = |j: usize| -> (Vector3<f64>, Vector3<f64>) {
+            let c = &jac[6 * j..6 * j + 6];
+            (
+                Vector3::new(c[0], c[1], c[2]),
+                Vector3::new(c[3], c[4], c[5]),
+            )
+        };
         let sup = &data.support[i];
-        // A = M6 · J (6 × k), stored column by column on the stack.
         for (a, &ja) in sup.iter().enumerate() {
-            let va = Vector3::new(jac[(0, ja)], jac[(1, ja)], jac[(2, ja)]);
-            let wa = Vector3::new(jac[(3, ja)], jac[(4, ja)], jac[(5, ja)]);
-            // Momentum of unit speed ja: linear p = m v − S×ω... p = m v + ω × S ; angular h = S × v + I* ω.
+            let (va, wa) = col(ja);
+            // Momentum of unit speed ja: linear p = m·v − S×ω, angular h = S×v + I*·ω.
             let p = va * m - sx * wa;
             let h = sx * va + istar * wa;
-            for &jb in &sup[..=a] {
-                let vb = Vector3::new(jac[(0, jb)], jac[(1, jb)], jac[(2, jb)]);
-                let wb = Vector3::new(jac[(3, jb)], jac[(4, jb)], jac[(5, jb)]);
+            for &jb in &sup[..a] {
+                let (vb, wb) = col(jb);
                 let x = vb.dot(&p) + wb.dot(&h);
-                data.mass[(ja, jb)] += x;
-                if ja != jb {
-                    data.mass[(jb, ja)] += x;
-                }
+                mass[ja + jb * nn] += x;
+                mass[jb + ja * nn] += x;
             }
+            mass[ja + ja * nn] += va.dot(&p) + wa.dot(&h);
             if let Some(modes) = modes {
                 for k in 0..mn {
-                    let dk = modes.directions[k];
-                    let hk = so3::axial(&modes.p_tensor[k]) + data.ym[k][0].cross(&dk);
-                    let x = va.dot(&modes.first_moment[k]) + wa.dot(&hk);
-                    data.mass[(ja, ms + k)] += x;
-                    data.mass[(ms + k, ja)] += x;
+                    let x = va.dot(&modes.first_moment[k]) + wa.dot(&data.ym[k][1]);
+                    mass[ja + (ms + k) * nn] += x;
+                    mass[ms + k + ja * nn] += x;
                 }
             }
         }

@@ -154,7 +154,7 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
         }
     }
     // Inward: inertia wrenches and Kane's projection (eqs. 26–34).
-    data.pass.fill(0.0);
+    data.pass.as_mut_slice().fill(0.0);
     for i in (1..nb).rev() {
         let body = &model.bodies[i];
         let (m, mc, io) = data.rigid[i];

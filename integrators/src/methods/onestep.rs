@@ -4,13 +4,14 @@
 //! increment z = y₁ − y₀ by a simplified Newton iteration with the matrix I − hβ₁σ·J; the
 //! Jacobian and its LU factorization are kept across steps while the iteration contracts well.
 
-use nalgebra::{DMatrix, DVector, LU};
+use nalgebra::{DMatrix, DVector};
 
 use crate::error::IntegratorError;
 use crate::integrator::{
     check_tolerances, linear, Integrator, MethodInfo, NewtonMonitor, NewtonVerdict, Step,
     StepOutcome, Tolerances,
 };
+use crate::linalg::DenseLu;
 use crate::system::SystemHandle;
 
 /// Which one-step implicit rule.
@@ -61,7 +62,8 @@ pub struct OneStepImplicit {
     jac: DMatrix<f64>,
     jac_valid: bool,
     jac_current: bool,
-    lu: Option<LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    lu: DenseLu<f64>,
+    lu_valid: bool,
     lu_h: f64,
     tol: Option<Tolerances>,
     newton: NewtonMonitor,
@@ -87,7 +89,8 @@ impl OneStepImplicit {
             jac: DMatrix::zeros(0, 0),
             jac_valid: false,
             jac_current: false,
-            lu: None,
+            lu: DenseLu::new(0),
+            lu_valid: false,
             lu_h: 0.0,
             tol: None,
             newton: NewtonMonitor::new(),
@@ -107,19 +110,25 @@ impl OneStepImplicit {
         sys.jacobian(self.t, &self.y, Some(&self.f0), &mut self.jac)?;
         self.jac_valid = true;
         self.jac_current = true;
-        self.lu = None;
+        self.lu_valid = false;
         Ok(())
     }
 
     fn factor(&mut self, sys: &mut SystemHandle<'_>, h: f64) {
         let (_, b1, sigma) = self.kind.coeffs();
         let n = self.y.len();
-        let mut m = -(h * b1 * sigma) * &self.jac;
-        for i in 0..n {
-            m[(i, i)] += 1.0;
+        let c = -(h * b1 * sigma);
+        let m = self.lu.matrix_mut();
+        for j in 0..n {
+            for i in 0..n {
+                m[(i, j)] = c * self.jac[(i, j)];
+            }
+            m[(j, j)] += 1.0;
         }
         sys.stats.factorizations += 1;
-        self.lu = Some(m.lu());
+        // A singular matrix leaves the factorization unusable; the Newton iteration then fails.
+        self.lu.factorize();
+        self.lu_valid = true;
         self.lu_h = h;
     }
 
@@ -149,12 +158,12 @@ impl OneStepImplicit {
                 let f0 = if b0 != 0.0 { b0 * self.f0[i] } else { 0.0 };
                 self.g[i] = -(self.z[i] - h * (f0 + b1 * self.fs[i]));
             }
-            let lu = self.lu.as_ref().expect("factorized");
-            sys.stats.linear_solves += 1;
-            sys.stats.newton_iterations += 1;
-            if !lu.solve_mut(&mut self.g) {
+            if !self.lu.is_factorized() {
                 return Ok(false);
             }
+            sys.stats.linear_solves += 1;
+            sys.stats.newton_iterations += 1;
+            self.lu.solve_in_place(self.g.as_mut_slice());
             self.z += &self.g;
             let tol = self.tol.as_ref().expect("init called");
             let dn = tol.norm(&self.g, &self.y, &self.y);
@@ -196,6 +205,8 @@ impl Integrator for OneStepImplicit {
             *v = DVector::zeros(n);
         }
         self.jac = DMatrix::zeros(n, n);
+        self.lu = DenseLu::new(n);
+        self.lu_valid = false;
         self.jac_valid = false;
         self.newton = NewtonMonitor::new();
         self.reset(sys, t0, y0)
@@ -231,7 +242,7 @@ impl Integrator for OneStepImplicit {
             self.refresh_jacobian(sys)?;
         }
         loop {
-            if self.lu.is_none() || self.lu_h != h {
+            if !self.lu_valid || self.lu_h != h {
                 self.factor(sys, h);
             }
             if self.newton(sys, h)? {

@@ -7,15 +7,23 @@
 //! Gustafsson's predictive controller; Newton starts from the extrapolated collocation
 //! polynomial of the previous step, which also gives the dense output.
 //!
+//! For a second-order system (y = [q; v], y' = [v; a]) the two linear systems are reduced to
+//! half size as RADAU5 does for its `M1 = M2 = n/2` structure: with J = [[0, I], [A_q, A_v]],
+//! (c·I − J)·[x₁; x₂] = [r₁; r₂] becomes (c·I − A_v − A_q/c)·x₂ = r₂ + A_q·r₁/c,
+//! x₁ = (r₁ + x₂)/c, for the real shift c = γ̂/h and the complex one c = (α̂ + iβ̂)/h: one eighth
+//! of the factorization work. The factorizations are done in place in buffers allocated at
+//! `init` ([`DenseLu`]).
+//!
 //! As in RADAU5 the user tolerances are transformed: rtol' = 0.1·rtol^(2/3),
 //! atol' = rtol'·atol/rtol. One "factorization" counts the pair (real + complex) as RADAU5's NDEC.
 
-use nalgebra::{Complex, DMatrix, DVector, LU};
+use nalgebra::{Complex, DMatrix, DVector};
 
 use crate::error::IntegratorError;
 use crate::integrator::{
     check_tolerances, Integrator, MethodInfo, RejectReason, Step, StepOutcome, Tolerances,
 };
+use crate::linalg::DenseLu;
 use crate::settings::Radau5Settings;
 use crate::system::SystemHandle;
 
@@ -121,6 +129,158 @@ pub fn radau_eigenvalues() -> (f64, f64, f64) {
     (c.u1, c.alph, c.beta)
 }
 
+/// The real and complex iteration matrices γ̂/h·I − J and (α̂ + iβ̂)/h·I − J, factorized, full
+/// size or reduced by the second-order structure (module docs).
+struct Linear {
+    /// Number m of coordinates when y = [q; v] (reduced systems of size m), else `None`.
+    reduced: Option<usize>,
+    real: DenseLu<f64>,
+    complex: DenseLu<Complex<f64>>,
+    /// The real and complex shifts of the last factorization.
+    shift: (f64, Complex<f64>),
+    /// A_q = ∂a/∂q, the lower-left block of J (reduced form only).
+    aq: DMatrix<f64>,
+    work: DVector<f64>,
+    cwork: DVector<Complex<f64>>,
+}
+
+impl Linear {
+    fn new(n: usize, reduced: Option<usize>) -> Self {
+        let nd = reduced.unwrap_or(n);
+        let m = reduced.unwrap_or(0);
+        Self {
+            reduced,
+            real: DenseLu::new(nd),
+            complex: DenseLu::new(nd),
+            shift: (0.0, Complex::new(0.0, 0.0)),
+            aq: DMatrix::zeros(m, m),
+            work: DVector::zeros(2 * m),
+            cwork: DVector::zeros(nd),
+        }
+    }
+
+    /// Builds and factorizes both matrices; false if either is singular.
+    fn factor(&mut self, jac: &DMatrix<f64>, fac1: f64, c: Complex<f64>) -> bool {
+        self.shift = (fac1, c);
+        match self.reduced {
+            None => {
+                let n = jac.nrows();
+                let e1 = self.real.matrix_mut();
+                for j in 0..n {
+                    for i in 0..n {
+                        e1[(i, j)] = -jac[(i, j)];
+                    }
+                    e1[(j, j)] += fac1;
+                }
+                let e2 = self.complex.matrix_mut();
+                for j in 0..n {
+                    for i in 0..n {
+                        e2[(i, j)] = Complex::new(-jac[(i, j)], 0.0);
+                    }
+                    e2[(j, j)] += c;
+                }
+            }
+            Some(m) => {
+                self.aq.copy_from(&jac.view((m, 0), (m, m)));
+                let (inv1, invc) = (1.0 / fac1, Complex::new(1.0, 0.0) / c);
+                let e1 = self.real.matrix_mut();
+                for j in 0..m {
+                    for i in 0..m {
+                        e1[(i, j)] = -jac[(m + i, m + j)] - jac[(m + i, j)] * inv1;
+                    }
+                    e1[(j, j)] += fac1;
+                }
+                let e2 = self.complex.matrix_mut();
+                for j in 0..m {
+                    for i in 0..m {
+                        e2[(i, j)] =
+                            Complex::new(-jac[(m + i, m + j)], 0.0) - invc * jac[(m + i, j)];
+                    }
+                    e2[(j, j)] += c;
+                }
+            }
+        }
+        let ok1 = self.real.factorize();
+        let ok2 = self.complex.factorize();
+        ok1 && ok2
+    }
+
+    /// (γ̂/h·I − J)·x = v, in place.
+    fn solve_real(&mut self, v: &mut DVector<f64>) {
+        let fac1 = self.shift.0;
+        match self.reduced {
+            None => self.real.solve_in_place(v.as_mut_slice()),
+            Some(m) => {
+                let (r1, r2) = v.as_mut_slice().split_at_mut(m);
+                let w = &mut self.work.as_mut_slice()[..m];
+                mat_vec(&self.aq, r1, w);
+                for i in 0..m {
+                    r2[i] += w[i] / fac1;
+                }
+                self.real.solve_in_place(r2);
+                for i in 0..m {
+                    r1[i] = (r1[i] + r2[i]) / fac1;
+                }
+            }
+        }
+    }
+
+    /// ((α̂ + iβ̂)/h·I − J)·(x + iy) = re + i·im, in place.
+    fn solve_complex(&mut self, re: &mut DVector<f64>, im: &mut DVector<f64>) {
+        let c = self.shift.1;
+        match self.reduced {
+            None => {
+                for i in 0..re.len() {
+                    self.cwork[i] = Complex::new(re[i], im[i]);
+                }
+                self.complex.solve_in_place(self.cwork.as_mut_slice());
+                for i in 0..re.len() {
+                    re[i] = self.cwork[i].re;
+                    im[i] = self.cwork[i].im;
+                }
+            }
+            Some(m) => {
+                let (wr, wi) = self.work.as_mut_slice().split_at_mut(m);
+                mat_vec(&self.aq, &re.as_slice()[..m], wr);
+                mat_vec(&self.aq, &im.as_slice()[..m], wi);
+                let invc = Complex::new(1.0, 0.0) / c;
+                for i in 0..m {
+                    self.cwork[i] =
+                        Complex::new(re[m + i], im[m + i]) + Complex::new(wr[i], wi[i]) * invc;
+                }
+                self.complex.solve_in_place(self.cwork.as_mut_slice());
+                for i in 0..m {
+                    let x2 = self.cwork[i];
+                    let x1 = (Complex::new(re[i], im[i]) + x2) * invc;
+                    re[i] = x1.re;
+                    im[i] = x1.im;
+                    re[m + i] = x2.re;
+                    im[m + i] = x2.im;
+                }
+            }
+        }
+    }
+}
+
+/// out = A·x for a square column-major A.
+fn mat_vec(a: &DMatrix<f64>, x: &[f64], out: &mut [f64]) {
+    let m = a.nrows();
+    out.fill(0.0);
+    for (j, col) in a
+        .as_slice()
+        .chunks_exact(m.max(1))
+        .enumerate()
+        .take(a.ncols())
+    {
+        let xj = x[j];
+        if xj != 0.0 {
+            for i in 0..m {
+                out[i] += col[i] * xj;
+            }
+        }
+    }
+}
+
 /// RADAU5 (see the module docs).
 pub struct Radau5 {
     s: Radau5Settings,
@@ -139,10 +299,9 @@ pub struct Radau5 {
     scal: DVector<f64>,
     tmp: DVector<f64>,
     ftmp: DVector<f64>,
-    cbuf: DVector<Complex<f64>>,
     jac: DMatrix<f64>,
-    e1: Option<LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
-    e2: Option<LU<Complex<f64>, nalgebra::Dyn, nalgebra::Dyn>>,
+    lin: Linear,
+    lu_valid: bool,
     lu_h: f64,
     jac_valid: bool,
     caljac: bool,
@@ -181,10 +340,9 @@ impl Radau5 {
             scal: e(),
             tmp: e(),
             ftmp: e(),
-            cbuf: DVector::zeros(0),
             jac: DMatrix::zeros(0, 0),
-            e1: None,
-            e2: None,
+            lin: Linear::new(0, None),
+            lu_valid: false,
             lu_h: 0.0,
             jac_valid: false,
             caljac: false,
@@ -204,27 +362,13 @@ impl Radau5 {
     }
 
     fn factor(&mut self, sys: &mut SystemHandle<'_>, h: f64) -> bool {
-        let n = self.n;
-        let fac1 = self.k.u1 / h;
-        let alphn = self.k.alph / h;
-        let betan = self.k.beta / h;
-        let mut e1 = -&self.jac;
-        let mut e2 = DMatrix::<Complex<f64>>::zeros(n, n);
-        for j in 0..n {
-            for i in 0..n {
-                e2[(i, j)] = Complex::new(-self.jac[(i, j)], 0.0);
-            }
-        }
-        for i in 0..n {
-            e1[(i, i)] += fac1;
-            e2[(i, i)] += Complex::new(alphn, betan);
-        }
         sys.stats.factorizations += 1;
-        let l1 = e1.lu();
-        let l2 = e2.lu();
-        let ok = l1.is_invertible() && l2.is_invertible();
-        self.e1 = Some(l1);
-        self.e2 = Some(l2);
+        let ok = self.lin.factor(
+            &self.jac,
+            self.k.u1 / h,
+            Complex::new(self.k.alph / h, self.k.beta / h),
+        );
+        self.lu_valid = ok;
         self.lu_h = h;
         ok
     }
@@ -236,12 +380,6 @@ impl Radau5 {
             s += r * r;
         }
         (s / self.n.max(1) as f64).sqrt()
-    }
-
-    /// Solves E1 x = v in place.
-    fn solve_real(&self, sys: &mut SystemHandle<'_>, v: &mut DVector<f64>) -> bool {
-        sys.stats.linear_solves += 1;
-        self.e1.as_ref().expect("factorized").solve_mut(v)
     }
 
     fn reject_newton(&mut self, sys: &mut SystemHandle<'_>, h_new: f64) -> StepOutcome {
@@ -289,11 +427,11 @@ impl Integrator for Radau5 {
         self.scal = e();
         self.tmp = e();
         self.ftmp = e();
-        self.cbuf = DVector::zeros(n);
         self.jac = DMatrix::zeros(n, n);
         self.jac_valid = false;
-        self.e1 = None;
-        self.e2 = None;
+        let reduced = sys.second_order_dim().filter(|&m| 2 * m == n);
+        self.lin = Linear::new(n, reduced);
+        self.lu_valid = false;
         self.faccon = 1.0;
         self.reset(sys, t0, y0)
     }
@@ -338,9 +476,9 @@ impl Integrator for Radau5 {
             sys.jacobian(self.t, &self.y, Some(&self.f0), &mut self.jac)?;
             self.jac_valid = true;
             self.caljac = true;
-            self.e1 = None;
+            self.lu_valid = false;
         }
-        if (self.e1.is_none() || self.lu_h != h) && !self.factor(sys, h) {
+        if (!self.lu_valid || self.lu_h != h) && !self.factor(sys, h) {
             {
                 self.reject = true;
                 return Ok(StepOutcome::rejected(
@@ -404,25 +542,10 @@ impl Integrator for Radau5 {
                 self.r[1][i] = a2 - alphn * w2 + betan * w3;
                 self.r[2][i] = a3 - betan * w2 - alphn * w3;
             }
-            let mut r0 = std::mem::replace(&mut self.r[0], DVector::zeros(0));
-            let ok1 = self.solve_real(sys, &mut r0);
-            self.r[0] = r0;
-            for i in 0..n {
-                self.cbuf[i] = Complex::new(self.r[1][i], self.r[2][i]);
-            }
-            sys.stats.linear_solves += 1;
-            let ok2 = self
-                .e2
-                .as_ref()
-                .expect("factorized")
-                .solve_mut(&mut self.cbuf);
-            if !(ok1 && ok2) {
-                return Ok(self.reject_newton(sys, 0.5 * h));
-            }
-            for i in 0..n {
-                self.r[1][i] = self.cbuf[i].re;
-                self.r[2][i] = self.cbuf[i].im;
-            }
+            sys.stats.linear_solves += 2;
+            self.lin.solve_real(&mut self.r[0]);
+            let [_, r1, r2] = &mut self.r;
+            self.lin.solve_complex(r1, r2);
             sys.stats.newton_iterations += 1;
             newt += 1;
             let mut s = 0.0;
@@ -478,7 +601,8 @@ impl Integrator for Radau5 {
             self.tmp[i] = self.ftmp[i] + self.f0[i];
         }
         let mut tmp = std::mem::replace(&mut self.tmp, DVector::zeros(0));
-        self.solve_real(sys, &mut tmp);
+        sys.stats.linear_solves += 1;
+        self.lin.solve_real(&mut tmp);
         let mut err = self.scaled_norm(&tmp).max(1e-10);
         if err >= 1.0 && (self.first || self.reject) {
             for i in 0..n {
@@ -488,7 +612,8 @@ impl Integrator for Radau5 {
             for i in 0..n {
                 tmp[i] = self.fz[0][i] + self.ftmp[i];
             }
-            self.solve_real(sys, &mut tmp);
+            sys.stats.linear_solves += 1;
+            self.lin.solve_real(&mut tmp);
             err = self.scaled_norm(&tmp).max(1e-10);
         }
         self.tmp = tmp;

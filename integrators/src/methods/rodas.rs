@@ -5,12 +5,13 @@
 //! (embedded order 3). Dense output: cubic Hermite with the end-point derivatives (f at the new
 //! point is the first stage of the next step, so it costs nothing extra).
 
-use nalgebra::{DMatrix, DVector, LU};
+use nalgebra::{DMatrix, DVector};
 
 use crate::error::IntegratorError;
 use crate::integrator::{
     check_tolerances, hermite, Integrator, MethodInfo, RejectReason, Step, StepOutcome, Tolerances,
 };
+use crate::linalg::DenseLu;
 use crate::system::SystemHandle;
 
 const GAMMA: f64 = 0.25;
@@ -98,7 +99,8 @@ pub struct Rodas {
     fs: DVector<f64>,
     jac: DMatrix<f64>,
     jac_current: bool,
-    lu: Option<LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    lu: DenseLu<f64>,
+    lu_valid: bool,
     lu_h: f64,
     tol: Option<Tolerances>,
 }
@@ -140,6 +142,8 @@ impl Integrator for Rodas {
             *k = DVector::zeros(n);
         }
         self.jac = DMatrix::zeros(n, n);
+        self.lu = DenseLu::new(n);
+        self.lu_valid = false;
         self.reset(sys, t0, y0)
     }
 
@@ -170,25 +174,27 @@ impl Integrator for Rodas {
             sys.jacobian_exact(t, &self.y, Some(&self.f0), &mut self.jac)?;
             sys.time_derivative(t, &self.y, &self.f0, &mut self.ft)?;
             self.jac_current = true;
-            self.lu = None;
+            self.lu_valid = false;
         }
-        if self.lu.is_none() || self.lu_h != h {
-            let mut m = -&self.jac;
+        if !self.lu_valid || self.lu_h != h {
             let fac = 1.0 / (GAMMA * h);
-            for i in 0..n {
-                m[(i, i)] += fac;
+            let m = self.lu.matrix_mut();
+            for j in 0..n {
+                for i in 0..n {
+                    m[(i, j)] = -self.jac[(i, j)];
+                }
+                m[(j, j)] += fac;
             }
             sys.stats.factorizations += 1;
-            let lu = m.lu();
-            if !lu.is_invertible() {
-                self.lu = None;
+            if !self.lu.factorize() {
+                self.lu_valid = false;
                 return Ok(StepOutcome::rejected(
                     RejectReason::SingularMatrix,
                     None,
                     Some(0.5 * h),
                 ));
             }
-            self.lu = Some(lu);
+            self.lu_valid = true;
             self.lu_h = h;
         }
         for s in 0..6 {
@@ -214,7 +220,7 @@ impl Integrator for Rodas {
                 ks[i] = acc;
             }
             sys.stats.linear_solves += 1;
-            self.lu.as_ref().expect("factorized").solve_mut(ks);
+            self.lu.solve_in_place(ks.as_mut_slice());
         }
         // y_new = Y6 + k6, Y6 = y + Σ a6j k_j.
         for i in 0..n {

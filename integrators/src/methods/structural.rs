@@ -19,13 +19,14 @@
 //! Local error estimate (Zienkiewicz & Xie 1991): e_q ≈ (β − 1/6)·h²·(a_{n+1} − a_n), O(h³) on
 //! the displacements; the driver adapts h with it (exponent 1/3) unless `adaptive` is off.
 
-use nalgebra::{DMatrix, DVector, LU};
+use nalgebra::{DMatrix, DVector};
 
 use crate::error::{IntegratorError, SettingsError};
 use crate::integrator::{
     check_tolerances, Integrator, MethodInfo, NewtonMonitor, NewtonVerdict, RejectReason, Step,
     StepOutcome, Tolerances,
 };
+use crate::linalg::DenseLu;
 use crate::system::SystemHandle;
 
 /// One member of the generalized-α family (see the module docs).
@@ -61,7 +62,8 @@ pub struct GeneralizedAlphaFamily {
     eq: DVector<f64>,
     kmat: DMatrix<f64>,
     cmat: DMatrix<f64>,
-    lu: Option<LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    lu: DenseLu<f64>,
+    lu_valid: bool,
     lu_h: f64,
     tangents_valid: bool,
     tangents_current: bool,
@@ -111,7 +113,8 @@ impl GeneralizedAlphaFamily {
             eq: e(),
             kmat: DMatrix::zeros(0, 0),
             cmat: DMatrix::zeros(0, 0),
-            lu: None,
+            lu: DenseLu::new(0),
+            lu_valid: false,
             lu_h: 0.0,
             tangents_valid: false,
             tangents_current: false,
@@ -162,7 +165,7 @@ impl GeneralizedAlphaFamily {
         sys.tangents(self.t, &self.q, &self.v, &mut self.kmat, &mut self.cmat)?;
         self.tangents_valid = true;
         self.tangents_current = true;
-        self.lu = None;
+        self.lu_valid = false;
         Ok(())
     }
 
@@ -171,9 +174,16 @@ impl GeneralizedAlphaFamily {
         let cm = 1.0 - self.am;
         let ck = (1.0 - self.af) * self.beta * h * h;
         let cc = (1.0 - self.af) * self.gamma * h;
-        let s = cm * &self.m + ck * &self.kmat + cc * &self.cmat;
+        let s = self.lu.matrix_mut();
+        for j in 0..self.n {
+            for i in 0..self.n {
+                s[(i, j)] = cm * self.m[(i, j)] + ck * self.kmat[(i, j)] + cc * self.cmat[(i, j)];
+            }
+        }
         sys.stats.factorizations += 1;
-        self.lu = Some(s.lu());
+        // A singular matrix leaves the factorization unusable; the Newton iteration then fails.
+        self.lu.factorize();
+        self.lu_valid = true;
         self.lu_h = h;
         Ok(())
     }
@@ -210,12 +220,12 @@ impl GeneralizedAlphaFamily {
                 }
                 self.r[i] = self.f[i] - acc;
             }
-            let lu = self.lu.as_ref().expect("factorized");
-            sys.stats.linear_solves += 1;
-            sys.stats.newton_iterations += 1;
-            if !lu.solve_mut(&mut self.r) {
+            if !self.lu.is_factorized() {
                 return Ok(false);
             }
+            sys.stats.linear_solves += 1;
+            sys.stats.newton_iterations += 1;
+            self.lu.solve_in_place(self.r.as_mut_slice());
             self.a1 += &self.r;
             for i in 0..n {
                 self.dy[i] = beta * h * h * self.r[i];
@@ -291,7 +301,8 @@ impl Integrator for GeneralizedAlphaFamily {
         self.kmat = DMatrix::zeros(n, n);
         self.cmat = DMatrix::zeros(n, n);
         self.tangents_valid = false;
-        self.lu = None;
+        self.lu = DenseLu::new(n);
+        self.lu_valid = false;
         self.newton = NewtonMonitor::new();
         self.reset(sys, t0, y0)
     }
@@ -328,7 +339,7 @@ impl Integrator for GeneralizedAlphaFamily {
             self.refresh_tangents(sys)?;
         }
         loop {
-            if self.lu.is_none() || self.lu_h != h {
+            if !self.lu_valid || self.lu_h != h {
                 self.factor(sys, h)?;
             }
             if self.newton(sys, h)? {

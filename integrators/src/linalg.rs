@@ -1,0 +1,276 @@
+//! Dense LU factorization with partial pivoting, in place in a buffer allocated once.
+//!
+//! The implicit methods factorize an iteration matrix of fixed size at almost every step;
+//! nalgebra's `LU::new` takes its matrix by value and allocates the permutation each time. This
+//! one keeps the matrix and the pivots in the struct and works for real and complex entries (the
+//! RADAU5 complex system). Pivots are chosen by the 1-norm |re| + |im| as LAPACK's `zgetrf`
+//! does.
+
+use nalgebra::{ComplexField, DMatrix};
+
+/// An n × n LU factorization P·A = L·U stored in place (unit lower L below the diagonal, U on
+/// and above it).
+#[derive(Debug, Clone)]
+pub struct DenseLu<T: ComplexField<RealField = f64> + Copy> {
+    a: DMatrix<T>,
+    piv: Vec<usize>,
+    ok: bool,
+}
+
+impl<T: ComplexField<RealField = f64> + Copy> Default for DenseLu<T> {
+    /// An empty (0 × 0) factorization; size it with [`DenseLu::new`].
+    fn default() -> Self {
+        Self::new(0)
+    }
+}
+
+impl<T: ComplexField<RealField = f64> + Copy> DenseLu<T> {
+    /// Buffers for an n × n matrix (the only allocation).
+    pub fn new(n: usize) -> Self {
+        Self {
+            a: DMatrix::from_element(n, n, T::zero()),
+            piv: vec![0; n],
+            ok: false,
+        }
+    }
+
+    /// Dimension n.
+    pub fn dim(&self) -> usize {
+        self.piv.len()
+    }
+
+    /// The matrix to be factorized: fill it, then call [`DenseLu::factorize`].
+    pub fn matrix_mut(&mut self) -> &mut DMatrix<T> {
+        self.ok = false;
+        &mut self.a
+    }
+
+    /// Factorizes the matrix in place. Returns false if it is singular (an exactly zero pivot)
+    /// or has a non-finite entry; [`DenseLu::solve_in_place`] must not be used then.
+    pub fn factorize(&mut self) -> bool {
+        let n = self.dim();
+        self.ok = false;
+        for k in 0..n {
+            // Pivot: the largest |re| + |im| in column k at or below the diagonal.
+            let mut p = k;
+            let mut best = self.a[(k, k)].norm1();
+            for i in k + 1..n {
+                let v = self.a[(i, k)].norm1();
+                if v > best {
+                    best = v;
+                    p = i;
+                }
+            }
+            if !(best > 0.0) || !best.is_finite() {
+                return false;
+            }
+            self.piv[k] = p;
+            if p != k {
+                self.a.swap_rows(k, p);
+            }
+            let inv = T::one() / self.a[(k, k)];
+            for i in k + 1..n {
+                self.a[(i, k)] *= inv;
+            }
+            for j in k + 1..n {
+                let akj = self.a[(k, j)];
+                if akj == T::zero() {
+                    continue;
+                }
+                let (left, right) = self.a.as_mut_slice().split_at_mut(j * n);
+                let col_k = &left[k * n..(k + 1) * n];
+                let col_j = &mut right[..n];
+                for i in k + 1..n {
+                    col_j[i] -= col_k[i] * akj;
+                }
+            }
+        }
+        self.ok = true;
+        true
+    }
+
+    /// Whether the last [`DenseLu::factorize`] succeeded.
+    pub fn is_factorized(&self) -> bool {
+        self.ok
+    }
+
+    /// Solves A·x = b in place (`b` becomes x). `b` has length n.
+    ///
+    /// # Panics
+    /// If the matrix is not factorized or `b` has the wrong length (programming errors).
+    pub fn solve_in_place(&self, b: &mut [T]) {
+        assert!(
+            self.ok,
+            "DenseLu::solve_in_place before a successful factorize"
+        );
+        let n = self.dim();
+        assert_eq!(b.len(), n, "DenseLu::solve_in_place: wrong length");
+        for k in 0..n {
+            let p = self.piv[k];
+            if p != k {
+                b.swap(k, p);
+            }
+        }
+        let a = self.a.as_slice();
+        // L y = P b (unit diagonal), column oriented.
+        for j in 0..n {
+            let bj = b[j];
+            if bj != T::zero() {
+                let col = &a[j * n..(j + 1) * n];
+                for i in j + 1..n {
+                    b[i] -= col[i] * bj;
+                }
+            }
+        }
+        // U x = y.
+        for j in (0..n).rev() {
+            let col = &a[j * n..(j + 1) * n];
+            b[j] /= col[j];
+            let bj = b[j];
+            if bj != T::zero() {
+                for i in 0..j {
+                    b[i] -= col[i] * bj;
+                }
+            }
+        }
+    }
+}
+
+/// Cholesky factorization A = L·Lᵀ of a symmetric positive definite n × n matrix, in place
+/// (L in the lower triangle of `a`; the strict upper triangle is left as it was). Returns the
+/// index of the first non-positive (or non-finite) pivot on failure.
+pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
+    let n = a.nrows();
+    let s = a.as_mut_slice();
+    for j in 0..n {
+        // a[j..n, j] −= L[j..n, 0..j]·L[j, 0..j]ᵀ, column by column.
+        for k in 0..j {
+            let ljk = s[j + k * n];
+            if ljk != 0.0 {
+                let (left, right) = s.split_at_mut(j * n);
+                let col_k = &left[k * n..(k + 1) * n];
+                let col_j = &mut right[..n];
+                for i in j..n {
+                    col_j[i] -= col_k[i] * ljk;
+                }
+            }
+        }
+        let d = s[j + j * n];
+        if !(d > 0.0) || !d.is_finite() {
+            return Err(j);
+        }
+        let d = d.sqrt();
+        let col_j = &mut s[j * n..(j + 1) * n];
+        col_j[j] = d;
+        for x in &mut col_j[j + 1..] {
+            *x /= d;
+        }
+    }
+    Ok(())
+}
+
+/// Solves L·Lᵀ·x = b in place for the factor of [`cholesky_in_place`].
+pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = l.nrows();
+    let s = l.as_slice();
+    for j in 0..n {
+        let col = &s[j * n..(j + 1) * n];
+        b[j] /= col[j];
+        let bj = b[j];
+        if bj != 0.0 {
+            for i in j + 1..n {
+                b[i] -= col[i] * bj;
+            }
+        }
+    }
+    for j in (0..n).rev() {
+        let col = &s[j * n..(j + 1) * n];
+        let mut x = b[j];
+        for i in j + 1..n {
+            x -= col[i] * b[i];
+        }
+        b[j] = x / col[j];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Complex, DVector};
+
+    /// A·x = b for a pivoting-heavy real matrix (zero leading entry) matches nalgebra's LU.
+    #[test]
+    fn real_solve_matches_nalgebra() {
+        let n = 7;
+        let a = DMatrix::from_fn(n, n, |i, j| {
+            if i == j && i == 0 {
+                0.0
+            } else {
+                ((i * 7 + j * 3) % 11) as f64 - 5.0 + if i == j { 0.5 } else { 0.0 }
+            }
+        });
+        let b = DVector::from_fn(n, |i, _| (i as f64).sin());
+        let mut lu = DenseLu::<f64>::new(n);
+        lu.matrix_mut().copy_from(&a);
+        assert!(lu.factorize());
+        let mut x = b.clone();
+        lu.solve_in_place(x.as_mut_slice());
+        let r = &a * &x - &b;
+        assert!(r.amax() < 1e-12, "residual {}", r.amax());
+        let xr = a.lu().solve(&b).unwrap();
+        assert!((x - xr).amax() < 1e-12);
+    }
+
+    /// The complex shifted system (α + iβ)·I − J of RADAU5.
+    #[test]
+    fn complex_solve_has_small_residual() {
+        let n = 6;
+        let j = DMatrix::from_fn(n, n, |i, k| ((i + 2 * k) as f64).cos() * 3.0);
+        let a = DMatrix::from_fn(n, n, |i, k| {
+            Complex::new(-j[(i, k)], 0.0)
+                + if i == k {
+                    Complex::new(2.0, 1.5)
+                } else {
+                    Complex::new(0.0, 0.0)
+                }
+        });
+        let b = DVector::from_fn(n, |i, _| Complex::new(i as f64, 1.0 - i as f64));
+        let mut lu = DenseLu::<Complex<f64>>::new(n);
+        lu.matrix_mut().copy_from(&a);
+        assert!(lu.factorize());
+        let mut x = b.clone();
+        lu.solve_in_place(x.as_mut_slice());
+        let r = &a * &x - &b;
+        assert!(r.iter().all(|z| z.norm() < 1e-12));
+    }
+
+    /// A singular matrix is reported, not divided by zero.
+    #[test]
+    fn singular_is_reported() {
+        let mut lu = DenseLu::<f64>::new(3);
+        lu.matrix_mut().copy_from(&DMatrix::from_row_slice(
+            3,
+            3,
+            &[1., 2., 3., 2., 4., 6., 0., 1., 1.],
+        ));
+        assert!(!lu.factorize());
+        assert!(!lu.is_factorized());
+    }
+
+    /// L·Lᵀ·x = b for a symmetric positive definite matrix.
+    #[test]
+    fn cholesky_solves_spd_system() {
+        let n = 9;
+        let b0 = DMatrix::from_fn(n, n, |i, j| ((i * 5 + j * 2) % 7) as f64 - 3.0);
+        let a = &b0 * b0.transpose() + DMatrix::<f64>::identity(n, n) * 0.3;
+        let rhs = DVector::from_fn(n, |i, _| 1.0 + i as f64);
+        let mut l = a.clone();
+        cholesky_in_place(&mut l).unwrap();
+        let mut x = rhs.clone();
+        cholesky_solve_in_place(&l, x.as_mut_slice());
+        assert!((&a * &x - &rhs).amax() < 1e-10);
+        let mut bad = a.clone();
+        bad[(4, 4)] = -1e6;
+        assert_eq!(cholesky_in_place(&mut bad), Err(4));
+    }
+}
