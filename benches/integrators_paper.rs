@@ -5,8 +5,8 @@
 //! (stderr) — the README's integrator table. Fixed-step methods use a step that completes the run
 //! (implicit midpoint at 1 ms fails its Newton iteration at t = 3.13 s, where the arm swings under
 //! the yaw axis) at an energy accuracy of order 1e-6. Rodas is left out: a Rosenbrock method needs the exact Jacobian, and
-//! the robot's analytic tangents hold only the linear elastic parts, so it crawls (351 132 steps,
-//! 39 s for this run).
+//! the robot's analytic tangents hold only the linear elastic parts, so it crawls (951 432 steps,
+//! 7.6 million f evaluations, 43 s for this run through the CLI).
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexkane::sim::{self, RobotSystem};
 use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};

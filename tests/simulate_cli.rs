@@ -163,11 +163,13 @@ fn blown_up_run_keeps_rows_says_why_and_exits_4() {
     assert_eq!(code, 4, "{out}\n{err}");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    let kind = summary["stop"]["kind"].as_str().unwrap();
-    assert!(
-        kind == "non_finite" || kind == "integrator_failure",
-        "{summary}"
-    );
+    // The state grows until the assumed-modes mass matrix is no longer positive definite (the
+    // truncated second-order terms of I*(e) at tip deflections of kilometres): an integrator
+    // failure whose message says what and when, on stderr too.
+    assert_eq!(summary["stop"]["kind"], "integrator_failure", "{summary}");
+    let message = summary["stop"]["message"].as_str().unwrap();
+    assert!(message.contains("at t = "), "{message}");
+    assert!(err.contains("the run stopped early at t = "), "{err}");
     let t_final = summary["final_time"].as_f64().unwrap();
     assert!(t_final > 0.0 && t_final < 20.0, "final time {t_final}");
     let rows = std::fs::read_to_string(dir.join("states.csv"))
@@ -178,6 +180,46 @@ fn blown_up_run_keeps_rows_says_why_and_exits_4() {
     assert!(rows >= 2, "rows kept: {rows}");
     // Rows up to the failure, on the grid.
     assert!(((rows - 1) as f64 * 0.05) <= t_final + 1e-9);
+}
+
+/// A start speed whose square overflows gives an infinite acceleration at once: the robot's own
+/// check reports it before the first step, the run stops as `non_finite` (not as a generic
+/// failure) at t = 0 with the header of states.csv written and no rows, and exits 4.
+#[test]
+fn non_finite_acceleration_is_a_non_finite_stop() {
+    let dir = tmp("nonfinite");
+    std::fs::create_dir_all(&dir).unwrap();
+    let paper = root().join("robots/paper");
+    let scen = dir.join("nf.yaml");
+    std::fs::write(
+        &scen,
+        format!(
+            "robot: {}\nflexibility: {}\ninitial: {{ v: {{ joint1: 1.0e200 }} }}\nduration: 1.0\n",
+            paper.join("paper.urdf").display(),
+            paper.join("paper_flex.yaml").display()
+        ),
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    let (code, out, err) = run(&[
+        "simulate",
+        scen.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+        "--no-plots",
+    ]);
+    assert_eq!(code, 4, "{out}\n{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["stop"]["kind"], "non_finite", "{summary}");
+    let what = summary["stop"]["component"].as_str().unwrap();
+    assert!(what.contains("is not finite"), "{what}");
+    let rows = std::fs::read_to_string(out_dir.join("states.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 1, "the header only");
+    assert!(rows.starts_with("t,"), "{rows}");
+    assert_eq!(summary["final_time"], 0.0);
 }
 
 #[test]

@@ -8,7 +8,8 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use flexkane_integrators::{
-    build, Driver, Flow, IntegratorConfig, RunOptions, SampleKind, Stats, Status, SystemHandle,
+    build, Driver, Flow, IntegratorConfig, IntegratorError, RunOptions, SampleKind, Stats, Status,
+    SystemHandle,
 };
 use nalgebra::DVector;
 use serde::Serialize;
@@ -48,6 +49,26 @@ pub enum StopReason {
         /// Penetration depth [m].
         depth: f64,
     },
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StopReason::Completed => write!(f, "completed"),
+            StopReason::IntegratorFailure { message } => write!(f, "integrator failure: {message}"),
+            StopReason::NonFinite { component } => write!(f, "non-finite state: {component}"),
+            StopReason::Interrupted => write!(f, "interrupted"),
+            StopReason::Event { index } => write!(f, "terminal event {index}"),
+            StopReason::Collision {
+                link_a,
+                link_b,
+                depth,
+            } => write!(
+                f,
+                "collision of {link_a} and {link_b} (depth {depth:.3e} m)"
+            ),
+        }
+    }
 }
 
 impl StopReason {
@@ -230,7 +251,16 @@ fn run_driver(
         }
         Err(failure) => {
             let message = failure.error.to_string();
-            let stop = if message.contains("finite") {
+            // A NaN/inf state, found by the integrator or by the robot's own check of its
+            // inputs and acceleration (`SystemError::InvalidState … is not finite`).
+            let non_finite = match &failure.error {
+                IntegratorError::NonFinite { .. } => true,
+                IntegratorError::System { message, .. } => {
+                    message.starts_with("invalid state") && message.ends_with("is not finite")
+                }
+                _ => false,
+            };
+            let stop = if non_finite {
                 StopReason::NonFinite { component: message }
             } else {
                 StopReason::IntegratorFailure { message }

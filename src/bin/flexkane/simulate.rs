@@ -216,7 +216,7 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
         Ok(r) => {
             let s = &r.summary;
             println!(
-                "{}: {} s simulated in {:.3} s wall ({} steps, {} f evaluations); stop: {:?}",
+                "{}: {} s simulated in {:.3} s wall ({} steps, {} f evaluations); stop: {}",
                 r.dir.display(),
                 s.final_time,
                 s.wall_time,
@@ -239,7 +239,7 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
             }
             if let Some(rs) = &r.rigid {
                 println!(
-                    "rigid counterpart: {} s in {:.3} s wall; stop: {:?}",
+                    "rigid counterpart: {} s in {:.3} s wall; stop: {}",
                     rs.final_time, rs.wall_time, rs.stop
                 );
             }
@@ -251,7 +251,7 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
                 ExitCode::SUCCESS
             } else {
                 eprintln!(
-                    "the run stopped early at t = {} s: {:?} (rows so far are kept)",
+                    "the run stopped early at t = {} s: {} (rows so far are kept)",
                     s.final_time, s.stop
                 );
                 ExitCode::from(EXIT_RUN_FAILED)

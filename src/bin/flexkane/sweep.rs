@@ -106,11 +106,11 @@ pub fn run(args: &SweepArgs) -> ExitCode {
         }
         match &r.result {
             Ok(s) if r.skipped => eprintln!(
-                "[{n}/{total}] run_{}: exists, skipped ({:?})",
+                "[{n}/{total}] run_{}: exists, skipped ({})",
                 r.index, s.stop
             ),
             Ok(s) => eprintln!(
-                "[{n}/{total}] run_{}: {} s in {:.3} s wall, {} steps, {} f evals; stop: {:?}",
+                "[{n}/{total}] run_{}: {} s in {:.3} s wall, {} steps, {} f evals; stop: {}",
                 r.index,
                 s.final_time,
                 s.wall_time,

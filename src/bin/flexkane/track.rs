@@ -48,7 +48,7 @@ pub fn run(args: &TrackArgs) -> ExitCode {
     match run_tracking(&s, Some(args.scenario.clone())) {
         Ok(r) => {
             println!(
-                "{}: {} s simulated; stop: {:?}",
+                "{}: {} s simulated; stop: {}",
                 r.dir.display(),
                 r.summary.final_time,
                 r.summary.stop
@@ -79,7 +79,7 @@ pub fn run(args: &TrackArgs) -> ExitCode {
             }
             if !r.summary.stop.is_completed() {
                 eprintln!(
-                    "the run stopped early: {:?} (rows so far are kept)",
+                    "the run stopped early: {} (rows so far are kept)",
                     r.summary.stop
                 );
                 ExitCode::from(EXIT_RUN_FAILED)
