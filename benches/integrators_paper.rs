@@ -4,9 +4,9 @@
 //! steps, f evaluations, Jacobians, LU factorizations and relative energy drift are printed
 //! (stderr) — the README's integrator table. Fixed-step methods use a step that completes the run
 //! (implicit midpoint at 1 ms fails its Newton iteration at t = 3.13 s, where the arm swings under
-//! the yaw axis) at an energy accuracy of order 1e-6. Rodas is left out: a Rosenbrock method needs the exact Jacobian, and
-//! the robot's analytic tangents hold only the linear elastic parts, so it crawls (951 432 steps,
-//! 7.6 million f evaluations, 43 s for this run through the CLI).
+//! the yaw axis) at an energy accuracy of order 1e-6. Rodas differences f for its Jacobian (the
+//! robot's analytic tangents hold only the linear elastic parts, `tangents_are_exact` = false):
+//! 2n = 28 f evaluations per step.
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexkane::sim::{self, RobotSystem};
 use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};
@@ -32,6 +32,7 @@ fn setup() -> (flexkane::Model, DVector<f64>, DVector<f64>) {
 /// The methods and their fixed steps (None: adaptive).
 pub const METHODS: &[(Method, Option<f64>)] = &[
     (Method::Radau5, None),
+    (Method::Rodas, None),
     (Method::Dopri5, None),
     (Method::GeneralizedAlpha, None),
     (Method::HhtAlpha, None),

@@ -74,6 +74,8 @@ pub trait SecondOrderSystem {
     }
     /// Writes the tangent damping C = −∂f/∂v into `c` and returns `Ok(true)`, or `Ok(false)` when
     /// not provided (finite differences are used then).
+    ///
+    /// See also [`SecondOrderSystem::tangents_are_exact`].
     fn tangent_damping(
         &mut self,
         _t: f64,
@@ -82,6 +84,17 @@ pub trait SecondOrderSystem {
         _c: &mut DMatrix<f64>,
     ) -> Result<bool, SystemError> {
         Ok(false)
+    }
+    /// Whether [`tangent_stiffness`] and [`tangent_damping`] are the full derivatives of f
+    /// (default `true`). Return `false` when they hold only part of them, e.g. the linear elastic
+    /// terms of a multibody system without its gravity and velocity terms: implicit Newton
+    /// methods work with such an approximation, but methods whose order relies on the exact
+    /// Jacobian (Rosenbrock) then difference f instead.
+    ///
+    /// [`tangent_stiffness`]: SecondOrderSystem::tangent_stiffness
+    /// [`tangent_damping`]: SecondOrderSystem::tangent_damping
+    fn tangents_are_exact(&self) -> bool {
+        true
     }
 }
 
@@ -385,6 +398,18 @@ impl<'a> SystemHandle<'a> {
         if self.ode().jacobian(t, y, jac).map_err(|e| sys_err(t, e))? {
             return Ok(true);
         }
+        self.fd_jacobian(t, y, f_at_y, jac)
+    }
+
+    /// Forward-difference Jacobian of the first-order view (n f evaluations, one more if
+    /// `f_at_y` is `None`). Returns `Ok(false)` (not analytic).
+    fn fd_jacobian(
+        &mut self,
+        t: f64,
+        y: &DVector<f64>,
+        f_at_y: Option<&DVector<f64>>,
+        jac: &mut DMatrix<f64>,
+    ) -> Result<bool, IntegratorError> {
         let n = y.len();
         let mut f0 = std::mem::replace(&mut self.fd_f0, DVector::zeros(0));
         let mut f1 = std::mem::replace(&mut self.fd_f1, DVector::zeros(0));
@@ -413,8 +438,10 @@ impl<'a> SystemHandle<'a> {
     }
 
     /// Like [`SystemHandle::jacobian`] but exact for second-order systems with a
-    /// configuration-dependent mass matrix (adds the ∂M/∂q·a term, see [`SecondOrderAdapter`]).
-    /// Rosenbrock methods use it: their order relies on the exact Jacobian.
+    /// configuration-dependent mass matrix (adds the ∂M/∂q·a term, see [`SecondOrderAdapter`]),
+    /// and by forward differences of f when the system's tangents are partial
+    /// ([`SecondOrderSystem::tangents_are_exact`]). Rosenbrock methods use it: their order relies
+    /// on the exact Jacobian.
     pub fn jacobian_exact(
         &mut self,
         t: f64,
@@ -423,6 +450,10 @@ impl<'a> SystemHandle<'a> {
         jac: &mut DMatrix<f64>,
     ) -> Result<bool, IntegratorError> {
         if let Kind::Second(a) = &mut self.kind {
+            if !a.sys.tangents_are_exact() {
+                self.stats.jacobian_evals += 1;
+                return self.fd_jacobian(t, y, f_at_y, jac);
+            }
             let mut me = 0u64;
             let ok = a
                 .exact_jacobian(t, y, jac, &mut me)

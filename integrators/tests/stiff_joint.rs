@@ -23,6 +23,9 @@ struct FlexJoint {
     jl: f64,
     jm: f64,
     mgl: f64,
+    /// Tangents without the gravity term (and `tangents_are_exact` false), as a multibody
+    /// system that gives only its linear elastic parts.
+    partial: bool,
 }
 
 impl FlexJoint {
@@ -33,6 +36,7 @@ impl FlexJoint {
             jl: 1.0,
             jm: 0.5,
             mgl: 5.0 * 9.81 * 0.5,
+            partial: false,
         }
     }
 }
@@ -84,7 +88,12 @@ impl SecondOrderSystem for FlexJoint {
         _v: &DVector<f64>,
         k: &mut DMatrix<f64>,
     ) -> Result<bool, SystemError> {
-        k[(0, 0)] = self.k - self.mgl * q[0].sin();
+        k[(0, 0)] = self.k
+            - if self.partial {
+                0.0
+            } else {
+                self.mgl * q[0].sin()
+            };
         k[(0, 1)] = -self.k;
         k[(1, 0)] = -self.k;
         k[(1, 1)] = self.k;
@@ -102,6 +111,9 @@ impl SecondOrderSystem for FlexJoint {
         c[(1, 0)] = -self.c;
         c[(1, 1)] = self.c;
         Ok(true)
+    }
+    fn tangents_are_exact(&self) -> bool {
+        !self.partial
     }
 }
 
@@ -173,4 +185,45 @@ fn radau5_second_order_reduction_matches_full_systems() {
     assert!(d < 1e-7, "reduced and full RADAU5 differ by {d}");
     let (sa, sb) = (a.stats.accepted_steps as f64, b.stats.accepted_steps as f64);
     assert!((sa - sb).abs() <= 0.01 * sb, "steps {sa} vs {sb}");
+}
+
+/// Rodas needs the exact Jacobian. A system whose tangents leave out a term (here gravity) says so
+/// with `tangents_are_exact() = false`, and Rodas then differences f: it must reach the reference
+/// as the exact-tangent run does, with about the same number of steps (within 10 %), paying 2n
+/// f evaluations per Jacobian.
+#[test]
+fn rodas_differences_f_when_tangents_are_partial() {
+    let (reference, _, _) = run(Method::Radau5, 1e-10);
+    let cfg = config(Method::Rodas, 1e-6, 1e-8);
+    let y0 = DVector::zeros(4);
+    let mut out = Vec::new();
+    for partial in [false, true] {
+        let mut sys = FlexJoint {
+            partial,
+            ..FlexJoint::paper()
+        };
+        let mut h = SystemHandle::second_order(&mut sys);
+        let sol = common::solve_with(&cfg, &mut h, 0.0, &y0, 1.0);
+        let d = (sol.summary.y[0] - reference[0])
+            .abs()
+            .max((sol.summary.y[1] - reference[1]).abs());
+        println!(
+            "partial tangents {partial}: steps {} (rej {}), f {}, |dq| {d:.2e}",
+            sol.summary.stats.steps(),
+            sol.summary.stats.rejected_steps,
+            sol.summary.stats.f_evals
+        );
+        assert!(
+            d < 1e-4,
+            "partial = {partial}: differs from the reference by {d}"
+        );
+        out.push(sol.summary.stats);
+    }
+    let (exact, fd) = (out[0].accepted_steps as f64, out[1].accepted_steps as f64);
+    assert!((fd - exact).abs() <= 0.1 * exact, "steps {fd} vs {exact}");
+    // Each differenced Jacobian costs 2n = 4 f evaluations against 1 for the analytic one.
+    let extra = out[1].f_evals as i64 - out[0].f_evals as i64;
+    assert!(extra >= 3 * out[1].jacobian_evals as i64, "extra f {extra}");
+    // Without the fallback (partial tangents used as if exact) this run took 2102 steps and
+    // missed the reference by 1.4e-4 rad.
 }

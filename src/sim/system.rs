@@ -297,4 +297,10 @@ impl SecondOrderSystem for RobotSystem<'_> {
         }
         Ok(true)
     }
+
+    /// The tangents hold the linear elastic parts only (joint springs and dampers, modal
+    /// stiffness and damping), not gravity, velocity or geometric-stiffening terms.
+    fn tangents_are_exact(&self) -> bool {
+        false
+    }
 }
