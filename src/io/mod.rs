@@ -33,6 +33,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::Vector3;
 
 pub use diagnostic::{Diagnostic, LoadError, Severity};
+/// The keys a flexibility overlay accepts per joint and per link (also what a sweep may set).
+pub use flex::{JOINT_KEYS as FLEX_JOINT_KEYS, LINK_KEYS as FLEX_LINK_KEYS};
 pub use mesh::resolve_mesh_path;
 
 use crate::model::Model;

@@ -34,10 +34,10 @@
 //! Numbers are written in the shortest form that reads back to the same `f64` (see
 //! [`csv::format_f64`]); non-finite values as `NaN`, `inf`, `-inf`.
 //!
-//! ## `states_rigid.csv` ([`RIGID_STATES_CSV`])
-//! With `--compare-rigid`: the same columns for the rigid counterpart
-//! ([`crate::Model::rigid_counterpart`]), which has no motor or modal coordinates and no tip
-//! columns.
+//! ## `rigid/` ([`RIGID_DIR`])
+//! With `--compare-rigid`: `rigid/states.csv` and `rigid/summary.json`, the same files for the
+//! rigid counterpart ([`crate::Model::rigid_counterpart`]), which has no motor or modal
+//! coordinates and no tip columns.
 //!
 //! ## `summary.json` ([`SUMMARY_JSON`], [`summary::Summary`])
 //! Pretty-printed JSON object:
@@ -94,8 +94,9 @@ pub use self::summary::{
 
 /// Default name of the time-history file in the output directory.
 pub const STATES_CSV: &str = "states.csv";
-/// Default name of the rigid counterpart's time-history file (`--compare-rigid`).
-pub const RIGID_STATES_CSV: &str = "states_rigid.csv";
+/// Subdirectory of the output directory that holds the rigid counterpart's [`STATES_CSV`] and
+/// [`SUMMARY_JSON`] (`--compare-rigid`).
+pub const RIGID_DIR: &str = "rigid";
 /// Default name of the run summary in the output directory.
 pub const SUMMARY_JSON: &str = "summary.json";
 

@@ -207,7 +207,7 @@ fn run_model(
         }
     }
     let v0 = &v0;
-    let states = dir.join("states.csv");
+    let states = dir.join(crate::output::STATES_CSV);
     let mut writer =
         StatesWriter::create(model, &states).map_err(|e| JobError::Output(e.to_string()))?;
     let mut monitor = match &s.collision {
@@ -294,7 +294,7 @@ fn run_model(
     // Energy drift is meaningful only when energy is an invariant.
     summary.energy_drift = if is_undamped(model, s) { drift } else { None };
     summary
-        .write(dir.join("summary.json"))
+        .write(dir.join(crate::output::SUMMARY_JSON))
         .map_err(|e| JobError::Output(e.to_string()))?;
     Ok((summary, report))
 }
@@ -366,7 +366,10 @@ pub fn run_scenario(s: &Scenario, mut opts: JobOptions<'_>) -> Result<JobResult,
         inputs.clone(),
         &mut opts,
     )?;
-    let mut files = vec![dir.join("states.csv"), dir.join("summary.json")];
+    let mut files = vec![
+        dir.join(crate::output::STATES_CSV),
+        dir.join(crate::output::SUMMARY_JSON),
+    ];
     if s.collision.is_some() {
         files.push(dir.join("collisions.csv"));
     }
@@ -382,24 +385,24 @@ pub fn run_scenario(s: &Scenario, mut opts: JobOptions<'_>) -> Result<JobResult,
                 rv[i] = v0[j];
             }
         }
-        let rdir = dir.join("rigid");
+        let rdir = dir.join(crate::output::RIGID_DIR);
         let mut ropts = JobOptions {
             stop: opts.stop,
             ..Default::default()
         };
         let (summary, _) = run_model(&rigid, &source, s, &rq, &rv, &rdir, inputs, &mut ropts)?;
-        files.push(rdir.join("states.csv"));
-        files.push(rdir.join("summary.json"));
+        files.push(rdir.join(crate::output::STATES_CSV));
+        files.push(rdir.join(crate::output::SUMMARY_JSON));
         if s.collision.is_some() {
             files.push(rdir.join("collisions.csv"));
         }
-        rigid_states = Some(rdir.join("states.csv"));
+        rigid_states = Some(rdir.join(crate::output::STATES_CSV));
         rigid_summary = Some(summary);
     }
     if s.output.plots {
         let popts = PlotOptions::for_model(&model);
         let written = plot_states(
-            &dir.join("states.csv"),
+            &dir.join(crate::output::STATES_CSV),
             rigid_states.as_deref(),
             &dir,
             &popts,

@@ -74,26 +74,9 @@ use crate::model::Model;
 use crate::output::csv::{Field, TableWriter};
 use crate::output::summary::Summary;
 use crate::output::OutputError;
+// The joint and link keys a sweep may set: all those of the flexibility overlay.
+use crate::io::{FLEX_JOINT_KEYS as JOINT_KEYS, FLEX_LINK_KEYS as LINK_KEYS};
 
-/// Joint keys of the flexibility overlay that a sweep may set.
-const JOINT_KEYS: &[&str] = &["stiffness", "damping", "gear_ratio", "rotor_inertia"];
-/// Link keys of the flexibility overlay that a sweep may set.
-const LINK_KEYS: &[&str] = &[
-    "flexural_rigidity",
-    "flexural_rigidity_y",
-    "flexural_rigidity_z",
-    "modes",
-    "modes_y",
-    "modes_z",
-    "mode_shape",
-    "mass_per_length",
-    "length",
-    "axis",
-    "origin",
-    "bending_y",
-    "damping_ratio",
-    "geometric_stiffening",
-];
 /// Top-level keys of the flexibility overlay (`flexibility.<key>`).
 const FLEX_TOP_KEYS: &[&str] = &["gravity", "geometric_stiffening"];
 
@@ -699,7 +682,7 @@ impl Sweep {
 
     /// The existing summary of a run, if it matches `record` and the run was not interrupted.
     fn existing(&self, prep: &PreparedRun) -> Option<Summary> {
-        let s = Summary::read(self.run_dir(prep.index).join("summary.json")).ok()?;
+        let s = Summary::read(self.run_dir(prep.index).join(crate::output::SUMMARY_JSON)).ok()?;
         let rec: Map<String, Value> = s
             .inputs
             .overrides
@@ -798,7 +781,7 @@ impl Sweep {
             std::fs::create_dir_all(&dir)
                 .map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
             // A stale summary must not survive a failed re-run.
-            let _ = std::fs::remove_file(dir.join("summary.json"));
+            let _ = std::fs::remove_file(dir.join(crate::output::SUMMARY_JSON));
             if let Some(t) = &prep.overlay {
                 let f = dir.join("flexibility.yaml");
                 std::fs::write(&f, t).map_err(|e| format!("{}: cannot write: {e}", f.display()))?;

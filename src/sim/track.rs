@@ -448,7 +448,7 @@ pub fn run_tracking(s: &Scenario, scenario_path: Option<PathBuf>) -> Result<Trac
     let mut sim = Simulator::with_control(RobotSystem::new(&model), &s.integrator, &q0, &v0, spec)
         .map_err(input_err)?;
     sim.set_sample_interval(s.output.dt).map_err(input_err)?;
-    let mut states = StatesWriter::create(&model, dir.join("states.csv"))
+    let mut states = StatesWriter::create(&model, dir.join(crate::output::STATES_CSV))
         .map_err(|e| JobError::Output(e.to_string()))?;
     let mut header = vec!["t".to_string()];
     for j in &map.names {
@@ -593,7 +593,7 @@ pub fn run_tracking(s: &Scenario, scenario_path: Option<PathBuf>) -> Result<Trac
         serde_json::to_value(&exceeded).unwrap_or_default(),
     );
     summary
-        .write(dir.join("summary.json"))
+        .write(dir.join(crate::output::SUMMARY_JSON))
         .map_err(|e| JobError::Output(e.to_string()))?;
     Ok(TrackResult {
         summary,
