@@ -5,10 +5,10 @@
 //! ```yaml
 //! obstacles:
 //!   - name: table
-//!     shape: {box: [1.2, 0.8, 0.05]}          # full side lengths [m]
+//!     shape: {box: [1.2, 0.8, 0.05]}          # full side lengths \[m\]
 //!     pose: {xyz: [0.6, 0, 0.4], rpy: [0, 0, 0]}
 //!   - name: lamp
-//!     shape: {sphere: 0.1}                    # radius [m]
+//!     shape: {sphere: 0.1}                    # radius \[m\]
 //!   - name: post
 //!     shape: {cylinder: {radius: 0.05, length: 1.0}}   # along the obstacle's z
 //!   - name: rail
@@ -19,7 +19,7 @@
 //!     shape: {mesh: {file: shelf.stl, scale: [1, 1, 1], convex: false}}
 //! allowed_pairs: [[base_link, floor], [gripper_left, gripper_right]]
 //! ```
-//! `pose` defaults to the identity; `xyz` [m] and `rpy` [rad] (URDF convention: roll about x,
+//! `pose` defaults to the identity; `xyz` \[m\] and `rpy` \[rad\] (URDF convention: roll about x,
 //! then pitch about y, then yaw about z, all about fixed axes) default to zeros. Mesh paths are
 //! relative to the YAML file's folder; `package://` and `file://` URIs go through the mesh
 //! resolver. A mesh obstacle is a triangle mesh (non-convex allowed) unless `convex: true`.
@@ -69,22 +69,22 @@ pub struct Obstacle {
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(try_from = "ShapeMap", into = "ShapeMap")]
 pub enum ObstacleShape {
-    /// Box of full side lengths [m], centred on the origin.
+    /// Box of full side lengths \[m\], centred on the origin.
     Box([f64; 3]),
-    /// Sphere of this radius [m], centred on the origin.
+    /// Sphere of this radius \[m\], centred on the origin.
     Sphere(f64),
     /// Cylinder along z, centred on the origin.
     Cylinder {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
-        /// Full length [m].
+        /// Full length \[m\].
         length: f64,
     },
     /// Capsule along z, centred on the origin (`length` between the cap centres).
     Capsule {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
-        /// Length of the inner segment [m].
+        /// Length of the inner segment \[m\].
         length: f64,
     },
     /// The half-space `{p : n·p ≤ 0}` (outward normal `n`), e.g. a floor with `n = [0, 0, 1]`.
@@ -223,10 +223,10 @@ fn unit_scale() -> [f64; 3] {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PoseSpec {
-    /// Translation [m].
+    /// Translation \[m\].
     #[serde(default)]
     pub xyz: [f64; 3],
-    /// Roll, pitch, yaw [rad] about the fixed x, y, z axes.
+    /// Roll, pitch, yaw \[rad\] about the fixed x, y, z axes.
     #[serde(default)]
     pub rpy: [f64; 3],
 }

@@ -29,31 +29,31 @@ use super::parry_boundary::convex_hull;
 use super::{CollisionOptions, MeshMode};
 use crate::model::{BeamModes, Model};
 
-/// A shape in its own frame [m]. Cylinders and capsules run along their local z axis (as URDF).
+/// A shape in its own frame \[m\]. Cylinders and capsules run along their local z axis (as URDF).
 #[derive(Clone, Debug, PartialEq)]
 pub enum ShapeSpec {
     /// Box with half side lengths.
     Box {
-        /// Half extents along x, y, z [m].
+        /// Half extents along x, y, z \[m\].
         half_extents: Vector3<f64>,
     },
     /// Sphere at the origin.
     Sphere {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
     },
     /// Cylinder along z, centred at the origin.
     Cylinder {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
-        /// Half length [m].
+        /// Half length \[m\].
         half_length: f64,
     },
     /// Capsule along z, centred at the origin (segment of length `2 half_length`, radius).
     Capsule {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
-        /// Half length of the inner segment [m].
+        /// Half length of the inner segment \[m\].
         half_length: f64,
     },
     /// The solid `{p : n · p ≤ 0}`: its surface passes through the origin, `normal` points out.
@@ -63,12 +63,12 @@ pub enum ShapeSpec {
     },
     /// Convex hull of points.
     ConvexHull {
-        /// Points [m].
+        /// Points \[m\].
         points: Vec<Vector3<f64>>,
     },
     /// Triangle mesh (surface; non-convex allowed).
     TriMesh {
-        /// Vertices [m].
+        /// Vertices \[m\].
         vertices: Vec<Vector3<f64>>,
         /// Triangles (indices into `vertices`).
         triangles: Vec<[u32; 3]>,
@@ -83,7 +83,7 @@ pub(crate) enum Placement {
     /// Carried by the cross-section at one station of a flexible beam: pose in the body frame =
     /// `[reference + Σ disp_k e_k, exp(Σ rot_k e_k)] · pose_rel`.
     Flex {
-        /// Undeformed neutral-axis point at the station (body frame) [m].
+        /// Undeformed neutral-axis point at the station (body frame) \[m\].
         reference: Vector3<f64>,
         /// Shape pose relative to the undeformed section frame (body axes, origin `reference`).
         pose_rel: Isometry3<f64>,

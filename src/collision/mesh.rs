@@ -21,10 +21,10 @@ use std::path::Path;
 
 use nalgebra::{Matrix4, Point3, Rotation3, Unit, Vector3};
 
-/// A triangle mesh in its file's frame, scaled to metres [m].
+/// A triangle mesh in its file's frame, scaled to metres \[m\].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriangleMesh {
-    /// Vertex positions [m].
+    /// Vertex positions \[m\].
     pub vertices: Vec<Vector3<f64>>,
     /// Triangles as indices into `vertices`.
     pub triangles: Vec<[u32; 3]>,

@@ -79,7 +79,7 @@ pub enum MeshMode {
 /// Settings of a [`CollisionWorld`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct CollisionOptions {
-    /// Distances are reported for pairs closer than this [m]. Default 0.05 m: a clearance worth
+    /// Distances are reported for pairs closer than this \[m\]. Default 0.05 m: a clearance worth
     /// knowing about for an arm, small enough that the broad phase prunes most pairs.
     pub margin: f64,
     /// Compute the distance of every checked pair however far (no broad-phase pruning). Default
@@ -135,12 +135,12 @@ pub struct PairDistance {
     pub b: Arc<str>,
     /// Link–link or link–obstacle.
     pub kind: PairKind,
-    /// Signed distance [m] (negative: penetration depth), `None` when farther than the margin
+    /// Signed distance \[m\] (negative: penetration depth), `None` when farther than the margin
     /// (and exact distances were not asked for).
     pub distance: Option<f64>,
-    /// Witness point on `a`, world frame [m] (closest point, or deepest point when penetrating).
+    /// Witness point on `a`, world frame \[m\] (closest point, or deepest point when penetrating).
     pub point_a: Option<Vector3<f64>>,
-    /// Witness point on `b`, world frame [m].
+    /// Witness point on `b`, world frame \[m\].
     pub point_b: Option<Vector3<f64>>,
 }
 
@@ -155,11 +155,11 @@ pub struct Contact {
     pub link_b: Arc<str>,
     /// Link–link or link–obstacle.
     pub kind: PairKind,
-    /// Penetration depth [m] (≥ 0).
+    /// Penetration depth \[m\] (≥ 0).
     pub depth: f64,
-    /// Deepest point of `a` inside `b`, world frame [m].
+    /// Deepest point of `a` inside `b`, world frame \[m\].
     pub point_a: Vector3<f64>,
-    /// Deepest point of `b` inside `a`, world frame [m].
+    /// Deepest point of `b` inside `a`, world frame \[m\].
     pub point_b: Vector3<f64>,
     /// Contact normal from `a` towards `b` (world frame, unit).
     pub normal: Vector3<f64>,
@@ -174,7 +174,7 @@ pub struct CollisionReport {
     pub pairs: Vec<PairDistance>,
     /// Index into `pairs` of the pair with the smallest distance, if any distance was found.
     pub closest: Option<usize>,
-    /// The margin used [m].
+    /// The margin used \[m\].
     pub margin: f64,
     /// Whether every pair's distance was computed.
     pub exact_distances: bool,
@@ -186,7 +186,7 @@ impl CollisionReport {
         !self.colliding.is_empty()
     }
 
-    /// The smallest signed distance over the checked pairs [m], `None` when every pair is beyond
+    /// The smallest signed distance over the checked pairs \[m\], `None` when every pair is beyond
     /// the margin.
     pub fn min_distance(&self) -> Option<f64> {
         self.closest.and_then(|i| self.pairs[i].distance)

@@ -29,7 +29,7 @@ fn pose_in(iso: &Isometry3<f64>) -> Pose {
     )
 }
 
-/// An axis-aligned box in the world frame [m]; `min = −∞, max = +∞` for an unbounded shape.
+/// An axis-aligned box in the world frame \[m\]; `min = −∞, max = +∞` for an unbounded shape.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct WorldBox {
     /// Lower corner.
@@ -59,9 +59,9 @@ impl WorldBox {
 pub(crate) struct Proximity {
     /// Signed distance [m]: positive apart, negative = −penetration depth.
     pub distance: f64,
-    /// Witness point on the first shape [m].
+    /// Witness point on the first shape \[m\].
     pub point_a: Vector3<f64>,
-    /// Witness point on the second shape [m].
+    /// Witness point on the second shape \[m\].
     pub point_b: Vector3<f64>,
     /// Unit normal from the first shape towards the second.
     pub normal: Vector3<f64>,
@@ -197,7 +197,7 @@ impl PosedShapes {
         Ok(self.colliders.len() - 1)
     }
 
-    /// Place shape `i` at `pose_world` and update its world box, grown by `inflate` [m] on every
+    /// Place shape `i` at `pose_world` and update its world box, grown by `inflate` \[m\] on every
     /// side.
     #[inline]
     pub fn set_pose(&mut self, i: usize, pose_world: &Isometry3<f64>, inflate: f64) {
@@ -226,7 +226,7 @@ impl PosedShapes {
         &self.boxes[i]
     }
 
-    /// Closest points of shapes `i` and `j` when closer than `max_distance` [m] (`∞` for any
+    /// Closest points of shapes `i` and `j` when closer than `max_distance` \[m\] (`∞` for any
     /// distance), the deepest penetration when they intersect. `Err` when parry has no query for
     /// the pair.
     #[inline]

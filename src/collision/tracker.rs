@@ -18,12 +18,12 @@ pub struct PairSummary {
     pub b: Arc<str>,
     /// Link–link or link–obstacle.
     pub kind: PairKind,
-    /// Smallest signed distance seen [m] (negative: deepest penetration), `None` if the pair
+    /// Smallest signed distance seen \[m\] (negative: deepest penetration), `None` if the pair
     /// never came within the margin.
     pub min_distance: Option<f64>,
-    /// Time of `min_distance` [s].
+    /// Time of `min_distance` \[s\].
     pub min_distance_time: Option<f64>,
-    /// Time of the first recorded contact (distance ≤ 0) [s].
+    /// Time of the first recorded contact (distance ≤ 0) \[s\].
     pub first_contact_time: Option<f64>,
 }
 
@@ -32,7 +32,7 @@ pub struct PairSummary {
 pub struct ClearanceTracker {
     /// One entry per checked pair, in report order.
     pub pairs: Vec<PairSummary>,
-    /// Index into `pairs` of the first pair in contact, and the time [s].
+    /// Index into `pairs` of the first pair in contact, and the time \[s\].
     pub first_contact: Option<(usize, f64)>,
     /// Number of reports recorded.
     pub samples: usize,
@@ -59,7 +59,7 @@ impl ClearanceTracker {
         }
     }
 
-    /// Record the report of the configuration at time `t` [s]. Reports must come from the same
+    /// Record the report of the configuration at time `t` \[s\]. Reports must come from the same
     /// world (same pair order); extra or missing pairs are ignored.
     pub fn record(&mut self, t: f64, report: &CollisionReport) {
         self.samples += 1;

@@ -420,7 +420,7 @@ impl Allocator {
             .map_err(|e| ControlError::QpSetup(e.to_string()))
     }
 
-    /// Allocate `tau_des` (length n_joints) over a tick of `dt` [s] into `u` (length
+    /// Allocate `tau_des` (length n_joints) over a tick of `dt` \[s\] into `u` (length
     /// n_actuators). The efforts become the previous ones for the next tick's rate limit.
     pub fn allocate(
         &mut self,

@@ -67,18 +67,18 @@ impl Sensing {
 pub struct Measurement {
     /// What is measured.
     pub sensing: Sensing,
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
-    /// Motor angles, link side [rad] (motor coordinate of a flexible joint, joint coordinate of
+    /// Motor angles, link side \[rad\] (motor coordinate of a flexible joint, joint coordinate of
     /// a rigid one).
     pub motor_q: DVector<f64>,
     /// Motor rates, link side [rad/s].
     pub motor_v: DVector<f64>,
-    /// Link-side joint angles θ [rad].
+    /// Link-side joint angles θ \[rad\].
     pub link_q: DVector<f64>,
     /// Link-side joint rates [rad/s].
     pub link_v: DVector<f64>,
-    /// Tip deflection of each flexible link in its beam frame [m]: (y, z) pairs, link by link.
+    /// Tip deflection of each flexible link in its beam frame \[m\]: (y, z) pairs, link by link.
     pub tip: DVector<f64>,
     /// Full coordinates (Full only).
     pub q: DVector<f64>,
@@ -180,7 +180,7 @@ pub trait Controller {
     fn output(&self) -> Output {
         Output::JointForces
     }
-    /// Desired generalized forces per joint (or actuator efforts) at time `t` [s] into `out`.
+    /// Desired generalized forces per joint (or actuator efforts) at time `t` \[s\] into `out`.
     /// `sample` is `reference` sampled at `t`.
     fn compute(
         &mut self,
@@ -447,7 +447,7 @@ pub struct FlexibleFeedforward {
     stiffness: Vec<Option<f64>>,
     rotor: Vec<f64>,
     friction: Vec<f64>,
-    /// Differentiation step along the reference [s]. Default 1e-3.
+    /// Differentiation step along the reference \[s\]. Default 1e-3.
     pub step: f64,
     s: RefSample,
     motor: RefSample,

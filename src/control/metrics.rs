@@ -8,7 +8,7 @@
 //! - Residual vibration, over the settle window `t ≥ motion_end`: per flexible link the RMS of
 //!   the tip deflection about its window mean (the oscillation, without the static sag), and
 //!   per joint the RMS link-angle error (static offset included) and its RMS about its mean.
-//! - Per actuator, the time spent at its effort limit [s] (ticks × period); QP status counts and
+//! - Per actuator, the time spent at its effort limit \[s\] (ticks × period); QP status counts and
 //!   the number of ticks that used the fallback.
 
 use std::collections::BTreeMap;
@@ -27,27 +27,27 @@ use crate::model::Model;
 pub struct TrackingMetrics {
     /// Joint names (order of the per-joint vectors).
     pub joints: Vec<String>,
-    /// RMS tracking error per joint [rad].
+    /// RMS tracking error per joint \[rad\].
     pub rms_error: Vec<f64>,
-    /// Max |tracking error| per joint [rad].
+    /// Max |tracking error| per joint \[rad\].
     pub max_error: Vec<f64>,
     /// Flexible link names (order of the per-link vectors).
     pub links: Vec<String>,
-    /// Max |tip deflection| per flexible link [m].
+    /// Max |tip deflection| per flexible link \[m\].
     pub max_tip_deflection: Vec<f64>,
-    /// Start of the settle window [s] (end of the reference motion).
+    /// Start of the settle window \[s\] (end of the reference motion).
     pub motion_end: f64,
     /// Samples in the settle window.
     pub settle_samples: usize,
-    /// RMS of the tip deflection about its window mean, per flexible link [m].
+    /// RMS of the tip deflection about its window mean, per flexible link \[m\].
     pub residual_tip_rms: Vec<f64>,
-    /// RMS link-angle error in the settle window, per joint [rad].
+    /// RMS link-angle error in the settle window, per joint \[rad\].
     pub residual_error_rms: Vec<f64>,
-    /// RMS of the link-angle error about its window mean, per joint [rad].
+    /// RMS of the link-angle error about its window mean, per joint \[rad\].
     pub residual_error_oscillation: Vec<f64>,
     /// Actuator names.
     pub actuators: Vec<String>,
-    /// Time each actuator spent at its effort limit [s].
+    /// Time each actuator spent at its effort limit \[s\].
     pub time_at_limit: Vec<f64>,
     /// Control ticks.
     pub ticks: usize,
@@ -115,7 +115,7 @@ pub struct MetricsRecorder {
 }
 
 impl MetricsRecorder {
-    /// A recorder for `model` with the settle window starting at `motion_end` [s] and the given
+    /// A recorder for `model` with the settle window starting at `motion_end` \[s\] and the given
     /// actuator names.
     pub fn new(model: &Model, motion_end: f64, actuators: Vec<String>) -> Self {
         let map = JointMap::new(model);
@@ -173,7 +173,7 @@ impl MetricsRecorder {
         }
     }
 
-    /// Record a control tick of length `dt` [s]: the QP status and the allocated efforts `u`
+    /// Record a control tick of length `dt` \[s\]: the QP status and the allocated efforts `u`
     /// with their effort limits.
     pub fn record_tick(
         &mut self,

@@ -81,9 +81,9 @@ pub enum ControlError {
     /// The inverse kinematics of a tip reference did not converge.
     #[error("inverse kinematics did not converge at t = {t} s (residual {residual:e} m)")]
     Ik {
-        /// Reference time [s].
+        /// Reference time \[s\].
         t: f64,
-        /// Position residual [m].
+        /// Position residual \[m\].
         residual: f64,
     },
     /// The QP could not be set up (clarabel rejected the data).

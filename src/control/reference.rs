@@ -9,7 +9,7 @@
 //! - [`CubicSpline`]: through waypoints at given times, natural or clamped ends; also built from
 //!   a CSV time series ([`CubicSpline::from_csv`]), which gives rates and accelerations too.
 //! - Tip position: any 3-dimensional reference of a point on a body (e.g. a [`Quintic`] between
-//!   two points [m], world frame) converted offline to a joint reference by damped-least-squares
+//!   two points \[m\], world frame) converted offline to a joint reference by damped-least-squares
 //!   inverse kinematics on the rigid model's kinematics ([`TipIk`]); the result is a cubic spline
 //!   through the IK solutions on a time grid (clamped, zero rates at both ends: the tip reference
 //!   must start and end at rest). Position only (3 task coordinates); for arms with
@@ -52,9 +52,9 @@ impl RefSample {
 pub trait Reference {
     /// Number of components.
     fn dim(&self) -> usize;
-    /// Time at which the motion starts [s].
+    /// Time at which the motion starts \[s\].
     fn start_time(&self) -> f64;
-    /// Time at which the motion ends [s] (after it the reference is constant).
+    /// Time at which the motion ends \[s\] (after it the reference is constant).
     fn end_time(&self) -> f64;
     /// Write the sample at `t` into `out` (sized to `dim`). No heap allocation.
     fn sample(&self, t: f64, out: &mut RefSample);
@@ -70,7 +70,7 @@ pub struct Quintic {
 }
 
 impl Quintic {
-    /// A move from `q0` to `q1` starting at `t0` [s], lasting `duration` [s] (> 0).
+    /// A move from `q0` to `q1` starting at `t0` \[s\], lasting `duration` \[s\] (> 0).
     pub fn new(
         q0: DVector<f64>,
         q1: DVector<f64>,
@@ -137,7 +137,7 @@ pub struct Trapezoidal {
 }
 
 impl Trapezoidal {
-    /// A move from `q0` to `q1` starting at `t0` [s] with per-joint speed bounds `v_max`
+    /// A move from `q0` to `q1` starting at `t0` \[s\] with per-joint speed bounds `v_max`
     /// [rad/s] and acceleration bounds `a_max` [rad/s²] (all > 0). The slowest joint sets the
     /// duration; the others are scaled to arrive with it.
     pub fn new(
@@ -194,7 +194,7 @@ impl Trapezoidal {
         })
     }
 
-    /// Duration of the move [s].
+    /// Duration of the move \[s\].
     pub fn duration(&self) -> f64 {
         self.duration
     }
@@ -356,7 +356,7 @@ impl CubicSpline {
         })
     }
 
-    /// A natural spline through a CSV time series: a header row with a `t` column [s] and one
+    /// A natural spline through a CSV time series: a header row with a `t` column \[s\] and one
     /// column per name in `columns` (other columns are ignored); one row per sample.
     pub fn from_csv(path: &Path, columns: &[&str]) -> Result<Self, ControlError> {
         let err = |message: String| ControlError::Csv {
@@ -447,16 +447,16 @@ pub struct TipIk {
     data: Data,
     body: usize,
     point: Vector3<f64>,
-    /// Damping λ [m] of the least-squares step `Δq = Jᵀ(JJᵀ + λ²I)⁻¹e`. Default 1e-2.
+    /// Damping λ \[m\] of the least-squares step `Δq = Jᵀ(JJᵀ + λ²I)⁻¹e`. Default 1e-2.
     pub damping: f64,
-    /// Position tolerance [m]. Default 1e-9.
+    /// Position tolerance \[m\]. Default 1e-9.
     pub tolerance: f64,
     /// Iterations per solve. Default 200.
     pub max_iterations: usize,
 }
 
 impl TipIk {
-    /// IK of `point` [m] (body frame) on `body` of a rigid `model`.
+    /// IK of `point` \[m\] (body frame) on `body` of a rigid `model`.
     pub fn new(model: Model, body: usize, point: Vector3<f64>) -> Result<Self, ControlError> {
         if body >= model.bodies.len() {
             return Err(ControlError::Invalid {
@@ -483,7 +483,7 @@ impl TipIk {
         })
     }
 
-    /// World position of the point at joint angles `q` [m].
+    /// World position of the point at joint angles `q` \[m\].
     pub fn position(&mut self, q: &DVector<f64>) -> Vector3<f64> {
         kane::forward_kinematics(&self.model, &mut self.data, q);
         let b = &self.data.bodies[self.body];
@@ -491,7 +491,7 @@ impl TipIk {
     }
 
     /// Joint angles placing the point at `target` [m, world], starting from `q` (updated in
-    /// place). Returns the final residual [m] (≤ tolerance on success).
+    /// place). Returns the final residual \[m\] (≤ tolerance on success).
     pub fn solve(&mut self, target: &Vector3<f64>, q: &mut DVector<f64>) -> f64 {
         let n = q.len();
         let mut jac = DMatrix::zeros(3, n);
@@ -522,7 +522,7 @@ impl TipIk {
     }
 
     /// A joint-space reference that makes the point follow `tip` (3 components: world x, y, z
-    /// [m]): IK on the grid `t_start, t_start + dt, …, t_end` from `q_start`, then a natural
+    /// \[m\]): IK on the grid `t_start, t_start + dt, …, t_end` from `q_start`, then a natural
     /// cubic spline through the solutions.
     pub fn joint_reference(
         &mut self,

@@ -27,10 +27,10 @@ pub enum ShaperKind {
     Zvd,
 }
 
-/// An impulse train: times [s] from the start and amplitudes (summing to 1).
+/// An impulse train: times \[s\] from the start and amplitudes (summing to 1).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Shaper {
-    /// Impulse times [s], ascending, first 0.
+    /// Impulse times \[s\], ascending, first 0.
     pub times: Vec<f64>,
     /// Impulse amplitudes [-], sum 1.
     pub amplitudes: Vec<f64>,
@@ -45,7 +45,7 @@ impl Shaper {
         }
     }
 
-    /// A shaper for one mode of natural frequency `frequency_hz` [Hz] (> 0) and damping ratio
+    /// A shaper for one mode of natural frequency `frequency_hz` \[Hz\] (> 0) and damping ratio
     /// `zeta` [-] in [0, 1).
     pub fn for_mode(kind: ShaperKind, frequency_hz: f64, zeta: f64) -> Result<Self, ControlError> {
         check_finite("shaper frequency", frequency_hz, true)?;
@@ -100,14 +100,14 @@ impl Shaper {
         out
     }
 
-    /// Duration [s] (time of the last impulse).
+    /// Duration \[s\] (time of the last impulse).
     pub fn duration(&self) -> f64 {
         self.times.last().copied().unwrap_or(0.0)
     }
 
     /// A shaper for the `n_modes` lowest linearized modes of `model` at configuration `q`
-    /// (motors locked), each with damping ratio `zeta`. Modes below `min_hz` [Hz] (rigid-body
-    /// or unstable directions) are skipped. Returns the shaper and the frequencies used [Hz].
+    /// (motors locked), each with damping ratio `zeta`. Modes below `min_hz` \[Hz\] (rigid-body
+    /// or unstable directions) are skipped. Returns the shaper and the frequencies used \[Hz\].
     pub fn from_modes(
         model: &Model,
         q: &DVector<f64>,

@@ -26,7 +26,7 @@ use serde::Serialize;
 
 use crate::model::{JointKind, Model};
 
-/// One row of a DH table. Units: [m] and [rad].
+/// One row of a DH table. Units: \[m\] and \[rad\].
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct DhRow {
     /// The URDF joint.
@@ -34,13 +34,13 @@ pub struct DhRow {
     /// Its kind (the joint coordinate adds to `theta` for rotational joints, to `d` for
     /// prismatic ones).
     pub kind: JointKind,
-    /// Link length `a` [m] (`a_{i-1}` in the modified convention).
+    /// Link length `a` \[m\] (`a_{i-1}` in the modified convention).
     pub a: f64,
-    /// Link twist `α` [rad] (`α_{i-1}` in the modified convention).
+    /// Link twist `α` \[rad\] (`α_{i-1}` in the modified convention).
     pub alpha: f64,
-    /// Link offset `d` [m] at zero joint coordinate.
+    /// Link offset `d` \[m\] at zero joint coordinate.
     pub d: f64,
-    /// Joint angle `θ` [rad] at zero joint coordinate.
+    /// Joint angle `θ` \[rad\] at zero joint coordinate.
     pub theta: f64,
 }
 

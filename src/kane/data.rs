@@ -11,20 +11,20 @@ use crate::model::Model;
 pub struct BodyKinematics {
     /// Rotation of the body frame in the parent frame (`R_{i}^{i-1}` of eq. 4).
     pub rot: Matrix3<f64>,
-    /// Position of the body origin in the parent frame [m] (`p_i^{i-1}` of eq. 4, including the
+    /// Position of the body origin in the parent frame \[m\] (`p_i^{i-1}` of eq. 4, including the
     /// parent's elastic displacement at the attachment point).
     pub pos: Vector3<f64>,
     /// Rotation of the deformed joint-origin frame in the parent frame (`exp(φ_a)·R_origin`).
     pub(crate) origin_rot: Matrix3<f64>,
     /// Left Jacobian of the attachment's elastic rotation.
     pub(crate) jl: Matrix3<f64>,
-    /// Elastic rotation vector at the attachment [rad], parent frame.
+    /// Elastic rotation vector at the attachment \[rad\], parent frame.
     pub(crate) phi_a: Vector3<f64>,
-    /// Prismatic offset `C·s·θ` in the parent frame [m].
+    /// Prismatic offset `C·s·θ` in the parent frame \[m\].
     pub(crate) slide: Vector3<f64>,
     /// Rotation of the body frame in the world frame.
     pub rot_world: Matrix3<f64>,
-    /// Position of the body origin in the world frame [m].
+    /// Position of the body origin in the world frame \[m\].
     pub pos_world: Vector3<f64>,
     /// Angular velocity [rad/s], body frame.
     pub omega: Vector3<f64>,
@@ -34,7 +34,7 @@ pub struct BodyKinematics {
     pub alpha: Vector3<f64>,
     /// Acceleration of the body origin minus gravity [m/s²], body frame (eq. 16, `a⁰ = −g`).
     pub acc: Vector3<f64>,
-    /// Inertia force of the subtree rooted here [N], body frame (Kane's `F*`, positive as m·a).
+    /// Inertia force of the subtree rooted here \[N\], body frame (Kane's `F*`, positive as m·a).
     pub force: Vector3<f64>,
     /// Inertia torque of the subtree about the body origin [N·m], body frame.
     pub torque: Vector3<f64>,
@@ -79,7 +79,7 @@ pub struct Data {
     pub(crate) unit: DVector<f64>,
     /// Scratch per-mode vectors `Σ_j m_jk x_j d_j` (three of them: of e, ė, ë).
     pub(crate) ym: Vec<[Vector3<f64>; 3]>,
-    /// Per body: mass [kg], first moment m·c [kg·m], inertia about the origin [kg·m²].
+    /// Per body: mass \[kg\], first moment m·c [kg·m], inertia about the origin [kg·m²].
     pub(crate) rigid: Vec<(f64, Vector3<f64>, Matrix3<f64>)>,
     /// Per body with a flexible parent: ∫_0^{x_a} φ_j' φ_k' dx of the parent's modes.
     pub(crate) geo_attach: Vec<Option<DMatrix<f64>>>,

@@ -7,7 +7,7 @@ use super::data::Data;
 use super::rnea::{self, Pass};
 use crate::model::Model;
 
-/// Mechanical energy of a state [J]. Potential energies are zero at zero deformation and, for
+/// Mechanical energy of a state \[J\]. Potential energies are zero at zero deformation and, for
 /// gravity, at the world origin.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Energy {
@@ -83,11 +83,11 @@ pub fn energy(model: &Model, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>
 pub struct TipDeflection {
     /// Body index.
     pub body: usize,
-    /// Displacement in the beam frame [m]: components along the beam's y and z (x is 0).
+    /// Displacement in the beam frame \[m\]: components along the beam's y and z (x is 0).
     pub displacement_beam: Vector3<f64>,
-    /// Displacement in the body frame [m].
+    /// Displacement in the body frame \[m\].
     pub displacement_body: Vector3<f64>,
-    /// Small rotation vector of the tip cross-section in the body frame [rad].
+    /// Small rotation vector of the tip cross-section in the body frame \[rad\].
     pub rotation_body: Vector3<f64>,
 }
 

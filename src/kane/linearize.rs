@@ -39,7 +39,7 @@ pub struct Linearization {
 /// One natural mode.
 #[derive(Clone, Debug, Serialize)]
 pub struct NaturalMode {
-    /// Frequency [Hz]; negative for an unstable direction (`ω² < 0`, reported as −√|ω²|/2π).
+    /// Frequency \[Hz\]; negative for an unstable direction (`ω² < 0`, reported as −√|ω²|/2π).
     pub frequency_hz: f64,
     /// Shape over all coordinates (held ones are 0), scaled to a largest entry of +1.
     pub shape: Vec<f64>,

@@ -43,7 +43,7 @@ fn coefficients(theta: f64) -> (f64, f64, f64, f64) {
     }
 }
 
-/// `exp([φ]×)` (Rodrigues), the rotation by the rotation vector `φ` [rad].
+/// `exp([φ]×)` (Rodrigues), the rotation by the rotation vector `φ` \[rad\].
 #[inline]
 pub fn exp(phi: &Vector3<f64>) -> Matrix3<f64> {
     let theta = phi.norm();

@@ -7,17 +7,17 @@ use serde::Serialize;
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum CoordKind {
     /// Motor angle of a flexible joint on the link side (rotor angle / gear ratio; the paper's
-    /// `q_i`) [rad]. `body` is the body the joint drives.
+    /// `q_i`) \[rad\]. `body` is the body the joint drives.
     Motor {
         /// Body driven by the joint.
         body: usize,
     },
-    /// Joint coordinate: link-side angle `θ_i` [rad] (or displacement [m] for a prismatic joint).
+    /// Joint coordinate: link-side angle `θ_i` \[rad\] (or displacement \[m\] for a prismatic joint).
     Joint {
         /// Body driven by the joint.
         body: usize,
     },
-    /// Modal coordinate `e_k` of a flexible link [m]: with the default normalization the tip
+    /// Modal coordinate `e_k` of a flexible link \[m\]: with the default normalization the tip
     /// deflection mode `k` alone causes.
     Mode {
         /// The flexible body.

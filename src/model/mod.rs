@@ -35,11 +35,11 @@ use serde::Serialize;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum JointKind {
-    /// Rotation about the axis, with position limits [rad].
+    /// Rotation about the axis, with position limits \[rad\].
     Revolute,
-    /// Rotation about the axis without position limits [rad].
+    /// Rotation about the axis without position limits \[rad\].
     Continuous,
-    /// Translation along the axis [m].
+    /// Translation along the axis \[m\].
     Prismatic,
     /// No motion and no coordinate. Fixed joints on rigid parents are merged by the loader; a
     /// fixed child of a *flexible* link stays a body of its own so that it rides on the deflected
@@ -54,8 +54,8 @@ impl JointKind {
     }
 }
 
-/// URDF `<limit>` values. Units: [rad] or [m] for positions, [rad/s] or [m/s] for velocity,
-/// [N·m] or [N] for effort. Missing values are `None`.
+/// URDF `<limit>` values. Units: \[rad\] or \[m\] for positions, [rad/s] or [m/s] for velocity,
+/// [N·m] or \[N\] for effort. Missing values are `None`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct JointLimits {
     /// Lower position limit.
@@ -114,7 +114,7 @@ pub struct Mimic {
     pub joint: String,
     /// `q = multiplier · q_joint + offset`.
     pub multiplier: f64,
-    /// Offset [rad] or [m].
+    /// Offset \[rad\] or \[m\].
     pub offset: f64,
 }
 
@@ -147,9 +147,9 @@ pub struct Joint {
 /// Rigid-body inertia of a body in its body frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RigidInertia {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Centre of mass in the body frame [m].
+    /// Centre of mass in the body frame \[m\].
     pub com: Vector3<f64>,
     /// Inertia tensor about the centre of mass, axes of the body frame [kg·m²].
     pub inertia_com: Matrix3<f64>,
@@ -211,9 +211,9 @@ impl RigidInertia {
 /// modes in its two bending directions.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Beam {
-    /// Length `L` [m] of the neutral axis.
+    /// Length `L` \[m\] of the neutral axis.
     pub length: f64,
-    /// Start of the neutral axis in the body frame [m].
+    /// Start of the neutral axis in the body frame \[m\].
     #[serde(skip)]
     pub origin: Vector3<f64>,
     /// Rotation from the beam frame to the body frame: its first column is the neutral axis, the
@@ -270,7 +270,7 @@ pub struct Body {
     /// parent mode, the elastic displacement [m per unit modal coordinate] and rotation vector
     /// [rad per unit modal coordinate] of the joint origin, in the parent body frame.
     pub attachment: Vec<(Vector3<f64>, Vector3<f64>)>,
-    /// Position of the joint origin along the parent's neutral axis [m] (clamped to [0, L]); 0
+    /// Position of the joint origin along the parent's neutral axis \[m\] (clamped to [0, L]); 0
     /// when the parent is rigid.
     pub attachment_x: f64,
     /// Index of the joint coordinate (`None` for the root and for a fixed joint).

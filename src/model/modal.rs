@@ -10,7 +10,7 @@
 //! panels of at most 2/β_max), which integrates these smooth integrands to about 1e-14 relative.
 //!
 //! # Normalization
-//! Every shape function is scaled so that `φ_k(L) = 1`: the modal coordinate `e_k` [m] is the tip
+//! Every shape function is scaled so that `φ_k(L) = 1`: the modal coordinate `e_k` \[m\] is the tip
 //! deflection mode `k` alone causes.
 
 use nalgebra::{DMatrix, Vector3};
@@ -70,7 +70,7 @@ pub fn clamped_free_roots(n: usize) -> Vec<f64> {
 pub struct ClampedFreeMode {
     /// Wave number β [1/m].
     pub beta: f64,
-    /// Beam length [m].
+    /// Beam length \[m\].
     pub length: f64,
     /// `1 − σ`, with `σ = (cosh βL + cos βL)/(sinh βL + sin βL)`, computed without cancellation.
     one_minus_sigma_scaled: f64,
@@ -191,7 +191,7 @@ pub fn composite_rule(length: f64, panels: usize, points: usize) -> (Vec<f64>, V
 /// - `first_moment[k]` = `E_k` = ∫ρ ψ_k dx [kg·m per unit e_k],
 /// - `p_tensor[k]` = `P_k` = ∫ρ r ψ_kᵀ dx [kg·m²], from which `h_k = tr P_k`, `H_k = axial(P_k − P_kᵀ)`
 ///   and the first-order change of the inertia tensor follow,
-/// - `mass[(j,k)]` = ∫ρ φ_j φ_k dx [kg] (for any pair of directions; `r_jk = mass_jk d_j·d_k`,
+/// - `mass[(j,k)]` = ∫ρ φ_j φ_k dx \[kg\] (for any pair of directions; `r_jk = mass_jk d_j·d_k`,
 ///   `R_jk = mass_jk d_j × d_k`),
 /// - `stiffness[(j,k)]` = ∫EI φ_j'' φ_k'' dx (same direction) [N/m],
 /// - `geo_*`: geometric-stiffness shape integrals ∫ w(x) φ_j' φ_k' dx (same direction) for the
@@ -204,9 +204,9 @@ pub struct BeamModes {
     pub directions: Vec<Vector3<f64>>,
     /// Neutral axis (unit, body frame).
     pub axis: Vector3<f64>,
-    /// Start of the neutral axis in the body frame [m].
+    /// Start of the neutral axis in the body frame \[m\].
     pub origin: Vector3<f64>,
-    /// Length [m].
+    /// Length \[m\].
     pub length: f64,
     /// Mass per length [kg/m].
     pub mass_per_length: f64,
@@ -214,7 +214,7 @@ pub struct BeamModes {
     pub first_moment: Vec<Vector3<f64>>,
     /// `P_k` [kg·m²].
     pub p_tensor: Vec<nalgebra::Matrix3<f64>>,
-    /// Modal mass matrix of the shape functions ∫ρ φ_j φ_k dx [kg].
+    /// Modal mass matrix of the shape functions ∫ρ φ_j φ_k dx \[kg\].
     pub mass: DMatrix<f64>,
     /// Modal stiffness ∫EI φ_j'' φ_k'' dx [N/m] (zero between different directions).
     pub stiffness: DMatrix<f64>,
@@ -225,7 +225,7 @@ pub struct BeamModes {
     pub geo_unit: DMatrix<f64>,
     /// ∫ (L − x) φ_j' φ_k' dx [-] (same direction).
     pub geo_linear: DMatrix<f64>,
-    /// ∫ (L² − x²)/2 · φ_j' φ_k' dx [m] (same direction).
+    /// ∫ (L² − x²)/2 · φ_j' φ_k' dx \[m\] (same direction).
     pub geo_quadratic: DMatrix<f64>,
     /// Clamped-free natural frequency of each mode taken alone [rad/s]: `(β_k L)² √(EI/(ρ L⁴))`.
     pub frequencies: Vec<f64>,
@@ -365,7 +365,7 @@ impl BeamModes {
         g
     }
 
-    /// Elastic displacement of the neutral axis at `x` [m] for modal coordinates `e`.
+    /// Elastic displacement of the neutral axis at `x` \[m\] for modal coordinates `e`.
     pub fn displacement(&self, x: f64, e: &[f64]) -> Vector3<f64> {
         let mut d = Vector3::zeros();
         for (k, ek) in e.iter().enumerate() {
@@ -374,7 +374,7 @@ impl BeamModes {
         d
     }
 
-    /// Small rotation vector of the cross-section at `x` [rad] for modal coordinates `e`.
+    /// Small rotation vector of the cross-section at `x` \[rad\] for modal coordinates `e`.
     pub fn rotation(&self, x: f64, e: &[f64]) -> Vector3<f64> {
         let mut r = Vector3::zeros();
         for (k, ek) in e.iter().enumerate() {

@@ -250,9 +250,9 @@ impl StatesWriter {
         })
     }
 
-    /// Writes one sample: time `t` [s], coordinates `q` and speeds `v` (length dof, layout order),
+    /// Writes one sample: time `t` \[s\], coordinates `q` and speeds `v` (length dof, layout order),
     /// the applied generalized forces `tau` (length dof; only the actuated coordinates' entries
-    /// are written — pass zeros for an unforced run) and the total energy [J]. The tip columns are
+    /// are written — pass zeros for an unforced run) and the total energy \[J\]. The tip columns are
     /// computed from `q`. Wrong lengths are an error and write nothing.
     pub fn write_row(
         &mut self,

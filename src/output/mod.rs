@@ -10,25 +10,25 @@
 //!
 //! # Files
 //!
-//! All files go to the run's output directory (`--out DIR`). Units are SI: lengths [m], angles
-//! [rad], times [s], torques [N·m] (forces [N] on prismatic joints), energies [J].
+//! All files go to the run's output directory (`--out DIR`). Units are SI: lengths \[m\], angles
+//! \[rad\], times \[s\], torques [N·m] (forces \[N\] on prismatic joints), energies \[J\].
 //!
 //! ## `states.csv` ([`STATES_CSV`], written by [`csv::StatesWriter`])
 //! One row per output sample, exactly on the requested time grid. Columns, in this order:
-//! - `t` — simulated time [s].
+//! - `t` — simulated time \[s\].
 //! - one column per generalized coordinate, named and ordered as
 //!   [`crate::model::CoordinateLayout::names`]: motor angles `J.motor` of flexible joints
-//!   (link side, rotor angle / gear ratio) [rad], joint coordinates `J` (link-side angle θ [rad],
-//!   or displacement [m] for a prismatic joint), modal coordinates `L.y1 … L.zm` of flexible links
-//!   [m] (tip deflection of that mode alone with the default normalization).
+//!   (link side, rotor angle / gear ratio) \[rad\], joint coordinates `J` (link-side angle θ \[rad\],
+//!   or displacement \[m\] for a prismatic joint), modal coordinates `L.y1 … L.zm` of flexible links
+//!   \[m\] (tip deflection of that mode alone with the default normalization).
 //! - `<name>_dot` for each coordinate, same order: generalized speeds [rad/s] or [m/s].
 //! - `tau.<joint>` for every moving joint (tree order): the applied generalized force on the
 //!   joint's actuated coordinate — the motor coordinate of a flexible joint, the joint coordinate of
-//!   a rigid one — [N·m] or [N].
+//!   a rigid one — [N·m] or \[N\].
 //! - `tip.<link>.y`, `tip.<link>.z` for every flexible link (tree order): elastic displacement of
 //!   the beam tip (x = L) relative to the undeformed neutral axis, components along the beam
-//!   frame's y and z axes [m].
-//! - `energy.total` — kinetic + gravitational + bending + joint-spring energy [J]
+//!   frame's y and z axes \[m\].
+//! - `energy.total` — kinetic + gravitational + bending + joint-spring energy \[J\]
 //!   ([`crate::kane::Energy::total`]).
 //!
 //! Numbers are written in the shortest form that reads back to the same `f64` (see
@@ -48,24 +48,24 @@
 //! - `model` — `name`, `dof`, `bodies`, `joints`, `flexible_joints`, `flexible_links`, `modes`.
 //! - `integrator` — `accepted_steps`, `rejected_steps`, `f_evals`, `jacobian_evals`,
 //!   `factorizations`, `newton_iterations` (counts).
-//! - `wall_time` [s] (the only field that differs between two identical runs), `final_time` [s]
+//! - `wall_time` \[s\] (the only field that differs between two identical runs), `final_time` \[s\]
 //!   (simulated time reached).
 //! - `stop` — `{ "kind": "completed" }`, `{ "kind": "integrator_failure", "message" }`,
 //!   `{ "kind": "non_finite", "component" }`, `{ "kind": "interrupted" }` or
-//!   `{ "kind": "collision", "link_a", "link_b", "depth" [m] }`.
-//! - `energy_drift` — for undamped, unforced runs: `initial` and `final` total energy [J],
-//!   `max_abs_drift` = max |E(t) − E(0)| over the samples [J], `max_rel_drift` = that over |E(0)|
+//!   `{ "kind": "collision", "link_a", "link_b", "depth" \[m\] }`.
+//! - `energy_drift` — for undamped, unforced runs: `initial` and `final` total energy \[J\],
+//!   `max_abs_drift` = max |E(t) − E(0)| over the samples \[J\], `max_rel_drift` = that over |E(0)|
 //!   [-] (null when E(0) = 0); null otherwise.
 //! - `max_tip` — per flexible link: `link`, `max_norm` = max over the samples of
-//!   √(y² + z²) [m], `max_abs_y`, `max_abs_z` [m], `t_max_norm` [s] (sample time of `max_norm`).
+//!   √(y² + z²) \[m\], `max_abs_y`, `max_abs_z` \[m\], `t_max_norm` \[s\] (sample time of `max_norm`).
 //! - `extra` — metrics of later features (collision clearances, tracking errors), object;
 //!   omitted when empty.
 //!
 //! ## Plots ([`plot::plot_states`]), each as `.png` and `.svg`
-//! - `theta` — one panel per moving joint: joint coordinate θ vs t [rad] (or [m]); the paper's
+//! - `theta` — one panel per moving joint: joint coordinate θ vs t \[rad\] (or \[m\]); the paper's
 //!   Figs. 3–5. With the rigid counterpart: flexible solid, rigid dashed.
 //! - `theta_dot` — one panel per moving joint: dθ/dt vs t [rad/s]; the paper's Figs. 6–8.
-//! - `tip_<link>` — per flexible link, a 2 × 2 grid: tip deflection along beam y and z [m]
+//! - `tip_<link>` — per flexible link, a 2 × 2 grid: tip deflection along beam y and z \[m\]
 //!   (top) and their rates [m/s] (bottom, central finite differences of the sampled
 //!   deflection); the paper's Figs. 9–10. The rigid counterpart has no deflection and is not drawn.
 //! - `flexkane plot states.csv --columns a,b` ([`plot::plot_columns`]) — one panel per named
@@ -74,8 +74,8 @@
 //! ## Other tables ([`csv::TableWriter`], same number format)
 //! - `tracking.csv` (trajectory tracking): `t`, then per joint the reference, the error, the
 //!   desired and the allocated torque, and the QP status.
-//! - `collisions.csv` (collision checking): `t`, `link_a`, `link_b`, penetration `depth` [m],
-//!   witness points in the world frame [m].
+//! - `collisions.csv` (collision checking): `t`, `link_a`, `link_b`, penetration `depth` \[m\],
+//!   witness points in the world frame \[m\].
 //! - `sweep.csv` (`flexkane sweep`): one row per run: the swept parameter values, then summary
 //!   fields.
 

@@ -158,16 +158,16 @@ impl Table {
 /// Size, formats and labels of the plots.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlotOptions {
-    /// Image width [px]. Default 1000.
+    /// Image width \[px\]. Default 1000.
     pub width: u32,
-    /// Height of one row of panels [px]. Default 300.
+    /// Height of one row of panels \[px\]. Default 300.
     pub panel_height: u32,
     /// Write `.png` files. Default true.
     pub png: bool,
     /// Write `.svg` files. Default true.
     pub svg: bool,
-    /// Joints whose coordinate is a length (prismatic): labelled `d` [m], [m/s] instead of θ
-    /// [rad], [rad/s]. [`PlotOptions::for_model`] fills it in; a CSV alone does not say.
+    /// Joints whose coordinate is a length (prismatic): labelled `d` \[m\], [m/s] instead of θ
+    /// \[rad\], [rad/s]. [`PlotOptions::for_model`] fills it in; a CSV alone does not say.
     pub length_joints: Vec<String>,
 }
 

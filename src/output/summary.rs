@@ -26,9 +26,9 @@ pub struct Summary {
     pub model: ModelCounts,
     /// Integrator work counters.
     pub integrator: IntegratorStats,
-    /// Wall-clock time of the run [s] (simulation and output, not model loading).
+    /// Wall-clock time of the run \[s\] (simulation and output, not model loading).
     pub wall_time: f64,
-    /// Simulated time reached [s]: the requested end time, or where the run stopped.
+    /// Simulated time reached \[s\]: the requested end time, or where the run stopped.
     pub final_time: f64,
     /// Why the run ended.
     pub stop: StopReason,
@@ -186,19 +186,19 @@ pub use crate::sim::StopReason;
 /// the energy is an invariant, so the drift measures the integration error.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EnergyDrift {
-    /// Total energy at the first sample [J].
+    /// Total energy at the first sample \[J\].
     pub initial: f64,
-    /// Total energy at the last sample [J].
+    /// Total energy at the last sample \[J\].
     #[serde(rename = "final")]
     pub final_: f64,
-    /// max |E(t) − E(0)| over the samples [J].
+    /// max |E(t) − E(0)| over the samples \[J\].
     pub max_abs_drift: f64,
     /// `max_abs_drift / |E(0)|` [-]; `None` when E(0) = 0.
     pub max_rel_drift: Option<f64>,
 }
 
 impl EnergyDrift {
-    /// Drift of a series of total energies [J] (non-finite values skipped); `None` when there is
+    /// Drift of a series of total energies \[J\] (non-finite values skipped); `None` when there is
     /// no finite value.
     pub fn of_series(energies: impl IntoIterator<Item = f64>) -> Option<Self> {
         let mut it = energies.into_iter().filter(|e| e.is_finite());
@@ -222,13 +222,13 @@ impl EnergyDrift {
 pub struct TipMax {
     /// Link name.
     pub link: String,
-    /// max over the samples of √(y² + z²) [m] (beam-frame components of the tip displacement).
+    /// max over the samples of √(y² + z²) \[m\] (beam-frame components of the tip displacement).
     pub max_norm: f64,
-    /// max |y| [m].
+    /// max |y| \[m\].
     pub max_abs_y: f64,
-    /// max |z| [m].
+    /// max |z| \[m\].
     pub max_abs_z: f64,
-    /// Sample time of `max_norm` [s].
+    /// Sample time of `max_norm` \[s\].
     pub t_max_norm: f64,
 }
 
@@ -244,7 +244,7 @@ impl TipMax {
         }
     }
 
-    /// Takes one sample at time `t` [s] with beam-frame deflection (y, z) [m]; non-finite samples
+    /// Takes one sample at time `t` \[s\] with beam-frame deflection (y, z) \[m\]; non-finite samples
     /// are skipped.
     pub fn add(&mut self, t: f64, y: f64, z: f64) {
         if !(y.is_finite() && z.is_finite()) {

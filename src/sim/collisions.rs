@@ -8,7 +8,7 @@
 //!   srdf: ur5.srdf             # optional: its <disable_collisions> pairs are allowed
 //!   obstacles: []              # optional: more obstacles, same format as env.yaml's
 //!   allowed_pairs: [[a, b]]    # optional: more pairs never checked
-//!   margin: 0.05               # [m] distances reported below this (default 0.05)
+//!   margin: 0.05               # \[m\] distances reported below this (default 0.05)
 //!   exact: false               # every pair's distance however far (default false)
 //!   no_meshes: false           # meshes replaced by their bounding boxes (default false)
 //!   flex_segments: 8           # slabs per flexible link (default 8)
@@ -22,15 +22,15 @@
 //!
 //! # `collisions.csv`
 //! One row per pair in contact (distance ≤ 0) per sample, deepest first:
-//! `t` [s], `link_a`, `link_b` (a link or an obstacle), `kind` (`self` or `environment`),
-//! `depth` [m] (≥ 0), `point_a_x … point_a_z` (deepest point of `a` inside `b`, world frame
-//! [m]), `point_b_x … point_b_z` (of `b` inside `a`), `normal_x … normal_z` (unit, world frame,
+//! `t` \[s\], `link_a`, `link_b` (a link or an obstacle), `kind` (`self` or `environment`),
+//! `depth` \[m\] (≥ 0), `point_a_x … point_a_z` (deepest point of `a` inside `b`, world frame
+//! \[m\]), `point_b_x … point_b_z` (of `b` inside `a`), `normal_x … normal_z` (unit, world frame,
 //! from `a` towards `b`). The file is flushed after every sample that wrote rows, so a run that
 //! stops keeps them.
 //!
 //! # Summary
-//! `summary.json` gets `extra.collisions`: `samples` checked, `margin` [m], `exact_distances`,
-//! `contact_rows`, `first_contact` (`{t, link_a, link_b}` or null), `min_distance` [m] over all
+//! `summary.json` gets `extra.collisions`: `samples` checked, `margin` \[m\], `exact_distances`,
+//! `contact_rows`, `first_contact` (`{t, link_a, link_b}` or null), `min_distance` \[m\] over all
 //! pairs and samples (null if no pair came within the margin), and `pairs`: for every checked
 //! pair `{a, b, kind, min_distance, min_distance_time, first_contact_time}` (`min_distance` null:
 //! the pair never came within the margin).
@@ -70,7 +70,7 @@ pub struct CollisionConfig {
     /// Pairs of names (links or obstacles) never checked (added to the environment file's).
     #[serde(default)]
     pub allowed_pairs: Vec<[String; 2]>,
-    /// Distances are reported for pairs closer than this [m] (default 0.05 m, as
+    /// Distances are reported for pairs closer than this \[m\] (default 0.05 m, as
     /// [`CollisionOptions::margin`]).
     #[serde(default = "default_margin")]
     pub margin: f64,
@@ -260,7 +260,7 @@ impl<'m> CollisionMonitor<'m> {
         })
     }
 
-    /// Check the configuration `q` at time `t` [s]: record the clearances, write the contacts to
+    /// Check the configuration `q` at time `t` \[s\]: record the clearances, write the contacts to
     /// the CSV. Returns [`Flow::Stop`] when a contact is found and `stop_on_collision` is set
     /// ([`CollisionMonitor::stop_reason`] then says which pair).
     pub fn sample(&mut self, t: f64, q: &DVector<f64>) -> Result<Flow, JobError> {

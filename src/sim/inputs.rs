@@ -44,9 +44,9 @@ impl TorqueInput for ConstantTorque {
 /// A torque time series, linearly interpolated (held constant outside its time range).
 #[derive(Clone, Debug)]
 pub struct TorqueSeries {
-    /// Sample times [s], strictly increasing.
+    /// Sample times \[s\], strictly increasing.
     pub times: Vec<f64>,
-    /// For each column: the coordinate index it drives and its samples [N·m] or [N].
+    /// For each column: the coordinate index it drives and its samples [N·m] or \[N\].
     pub columns: Vec<(usize, Vec<f64>)>,
     cursor: usize,
 }

@@ -31,7 +31,7 @@ pub struct JobOptions<'a> {
     pub compare_rigid: bool,
     /// Set to stop cleanly (Ctrl-C).
     pub stop: Option<&'a AtomicBool>,
-    /// Called at every sample with (t, t_end) [s] (progress display).
+    /// Called at every sample with (t, t_end) \[s\] (progress display).
     pub progress: Option<&'a mut dyn FnMut(f64, f64)>,
     /// CLI overrides to record in the summary.
     pub overrides: serde_json::Map<String, serde_json::Value>,
@@ -72,7 +72,7 @@ pub enum JobError {
     Output(String),
 }
 
-/// Read a torque CSV: a `t` column [s], then one column per joint name.
+/// Read a torque CSV: a `t` column \[s\], then one column per joint name.
 pub fn read_torque_series(path: &Path, model: &Model) -> Result<TorqueSeries, String> {
     let mut rdr = csv::Reader::from_path(path)
         .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;

@@ -46,7 +46,7 @@ pub enum StopReason {
         link_a: String,
         /// Second link (or obstacle) of the pair.
         link_b: String,
-        /// Penetration depth [m].
+        /// Penetration depth \[m\].
         depth: f64,
     },
 }
@@ -81,28 +81,28 @@ impl StopReason {
 /// What a run computed, besides the samples already delivered.
 #[derive(Clone, Debug, Serialize)]
 pub struct RunReport {
-    /// Simulated time reached [s].
+    /// Simulated time reached \[s\].
     pub t_final: f64,
     /// Why the run stopped.
     pub stop: StopReason,
     /// Integrator counters.
     #[serde(skip)]
     pub stats: Stats,
-    /// Wall-clock time of the run [s].
+    /// Wall-clock time of the run \[s\].
     pub wall_time: f64,
     /// Samples delivered.
     pub samples: usize,
-    /// Total energy at the start and the end [J], and the largest |E(t) − E(0)| over the samples.
+    /// Total energy at the start and the end \[J\], and the largest |E(t) − E(0)| over the samples.
     pub energy_initial: f64,
-    /// Total energy at the last sample [J].
+    /// Total energy at the last sample \[J\].
     pub energy_final: f64,
-    /// Largest absolute energy deviation over the samples [J].
+    /// Largest absolute energy deviation over the samples \[J\].
     pub energy_max_deviation: f64,
 }
 
 /// One sample handed to the sink.
 pub struct SampleView<'a> {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     /// Coordinates.
     pub q: &'a DVector<f64>,
@@ -110,7 +110,7 @@ pub struct SampleView<'a> {
     pub v: &'a DVector<f64>,
     /// Applied generalized forces at this sample.
     pub tau: &'a DVector<f64>,
-    /// Total mechanical energy [J].
+    /// Total mechanical energy \[J\].
     pub energy: f64,
     /// True for samples on the output grid (initial, `k·dt`, final); false for the extra samples
     /// at the end of accepted steps that [`run_sampled`] delivers with `every_step`.

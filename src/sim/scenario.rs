@@ -8,14 +8,14 @@
 //! initial:                          # by coordinate name; missing = 0
 //!   q: { joint2: -0.3 }             # a flexible joint given only as J starts with J.motor = J
 //!   v: {}
-//! duration: 10.0                    # [s]
+//! duration: 10.0                    # \[s\]
 //! integrator:                       # flexkane-integrators' IntegratorConfig
 //!   method: radau5
 //!   common: { rtol: 1.0e-6, atol: 1.0e-8 }
 //! output: { dt: 0.01, dir: out/fall }
 //! inputs:
 //!   torques: { joint1: 0.0 }        # constant torques by joint name [N·m] (motor side × N for flexible joints)
-//!   series: torques.csv             # CSV: column t [s], then joint names; linearly interpolated
+//!   series: torques.csv             # CSV: column t \[s\], then joint names; linearly interpolated
 //!   motors: free                    # or locked (motor coordinates held, as with brakes)
 //! collision:                        # optional: link collision checks at each output sample
 //!   env: env.yaml                   # obstacles, allowed pairs (see crate::sim::collisions)
@@ -48,7 +48,7 @@ pub struct Scenario {
     /// Initial state.
     #[serde(default)]
     pub initial: Initial,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     #[serde(default = "default_duration")]
     pub duration: f64,
     /// Integrator and its settings.
@@ -102,7 +102,7 @@ pub struct Initial {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Output {
-    /// Sample interval [s].
+    /// Sample interval \[s\].
     #[serde(default = "default_dt")]
     pub dt: f64,
     /// Output directory (relative to the scenario file).

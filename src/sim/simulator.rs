@@ -81,7 +81,7 @@ pub enum SimulatorError {
     Time {
         /// Which one.
         what: &'static str,
-        /// The value given [s].
+        /// The value given \[s\].
         value: f64,
     },
 }
@@ -90,7 +90,7 @@ pub enum SimulatorError {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ControlRate {
-    /// Every `period` [s], zero-order hold in between.
+    /// Every `period` \[s\], zero-order hold in between.
     Period(f64),
     /// At every right-hand-side evaluation (idealized continuous control).
     Continuous,
@@ -137,7 +137,7 @@ impl<'m> ControlSpec<'m> {
 /// The control signals of the last tick, as seen by a sample.
 #[derive(Clone, Copy, Debug)]
 pub struct ControlView<'a> {
-    /// Time of the last tick [s].
+    /// Time of the last tick \[s\].
     pub tick_time: f64,
     /// Reference at the sample time (not the tick time).
     pub reference: &'a RefSample,
@@ -154,7 +154,7 @@ pub struct ControlView<'a> {
 /// One output sample.
 #[derive(Clone, Copy, Debug)]
 pub struct SimSample<'a> {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     /// Coordinates.
     pub q: &'a DVector<f64>,
@@ -191,7 +191,7 @@ pub enum AdvanceStatus {
 pub struct AdvanceResult {
     /// How it ended.
     pub status: AdvanceStatus,
-    /// Time reached [s].
+    /// Time reached \[s\].
     pub t: f64,
     /// Coordinates reached.
     pub q: DVector<f64>,
@@ -514,7 +514,7 @@ impl<'m> Simulator<'m> {
         Ok(sim)
     }
 
-    /// Deliver samples every `dt` [s] on the grid `k·dt` from the start (and none when not set).
+    /// Deliver samples every `dt` \[s\] on the grid `k·dt` from the start (and none when not set).
     pub fn set_sample_interval(&mut self, dt: f64) -> Result<(), SimulatorError> {
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(SimulatorError::Time {
@@ -542,7 +542,7 @@ impl<'m> Simulator<'m> {
         &self.system
     }
 
-    /// Current time [s].
+    /// Current time \[s\].
     pub fn time(&self) -> f64 {
         self.t
     }
@@ -580,7 +580,7 @@ impl<'m> Simulator<'m> {
         self.advance_to_with(t_end, &mut |_| Flow::Continue)
     }
 
-    /// Advance to `t_end` [s], delivering samples to `sink` (which may stop the run).
+    /// Advance to `t_end` \[s\], delivering samples to `sink` (which may stop the run).
     pub fn advance_to_with(
         &mut self,
         t_end: f64,

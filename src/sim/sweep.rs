@@ -38,8 +38,8 @@
 //! every list. Run `i` writes the job's outputs (`states.csv`, `summary.json`, plots when
 //! enabled) to `<dir>/run_<i>/`. `sweep.csv` has one row per run, sorted by run index: `run`,
 //! one column per parameter, `stop`, `stop_detail`, `final_time`, `steps`, `rejected_steps`,
-//! `f_evals`, `energy_drift` (max |E − E0| [J], empty for damped or forced runs) and
-//! `max_tip.<link>` [m] per flexible link. Every column is a deterministic function of the
+//! `f_evals`, `energy_drift` (max |E − E0| \[J\], empty for damped or forced runs) and
+//! `max_tip.<link>` \[m\] per flexible link. Every column is a deterministic function of the
 //! inputs, so the same sweep gives a byte-identical `sweep.csv` whatever the thread count or
 //! sharding; the wall times, which are not, go to `timing.csv` (`run`, `wall_time`, `skipped`).
 //!

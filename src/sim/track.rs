@@ -7,9 +7,9 @@
 //! ```yaml
 //! reference:                      # link-side joint angles; joints left out stay at their start
 //!   kind: quintic                 # quintic | trapezoidal | csv
-//!   start: 0.5                    # [s]
-//!   duration: 2.0                 # [s] (quintic)
-//!   to: { joint2: 0.6, joint3: -0.4 }   # [rad]; `from` defaults to the initial state
+//!   start: 0.5                    # \[s\]
+//!   duration: 2.0                 # \[s\] (quintic)
+//!   to: { joint2: 0.6, joint3: -0.4 }   # \[rad\]; `from` defaults to the initial state
 //!   max_velocity: 0.5             # [rad/s] (trapezoidal), one value for every joint
 //!   max_acceleration: 1.0         # [rad/s²] (trapezoidal)
 //!   file: ref.csv                 # (csv) column t, then joint names; natural cubic spline
@@ -17,7 +17,7 @@
 //!   shaping_modes: 2              # how many modes (default 1)
 //! controller:
 //!   kind: flexible-feedforward    # motor-pd | computed-torque | flexible-feedforward
-//!   rate: 1000.0                  # [Hz]; omit for continuous (idealized) control
+//!   rate: 1000.0                  # \[Hz\]; omit for continuous (idealized) control
 //!   bandwidth: 10.0               # [rad/s] closed-loop bandwidth of the PD part
 //!   damping: 1.0                  # [-]
 //!   sensing: motor                # motor | link | motor-and-tip | full
@@ -30,9 +30,9 @@
 //!     - { name: shoulder_a, joints: { joint2: 1.0 }, effort: 1.0e5 }
 //!     - { name: shoulder_b, joints: { joint2: 1.0 }, effort: 1.0e5 }
 //! thresholds:                     # optional: exit code 5 when exceeded
-//!   rms_error: 0.01               # [rad], any joint
-//!   max_error: 0.05               # [rad]
-//!   residual_vibration: 0.001     # [m], RMS tip deflection after the motion ends
+//!   rms_error: 0.01               # \[rad\], any joint
+//!   max_error: 0.05               # \[rad\]
+//!   residual_vibration: 0.001     # \[m\], RMS tip deflection after the motion ends
 //!   qp_failures: 0
 //! ```
 
@@ -64,16 +64,16 @@ use crate::state::NamedState;
 pub struct ReferenceSpec {
     /// quintic, trapezoidal or csv.
     pub kind: ReferenceKind,
-    /// Start time [s].
+    /// Start time \[s\].
     #[serde(default)]
     pub start: f64,
-    /// Duration [s] (quintic).
+    /// Duration \[s\] (quintic).
     #[serde(default)]
     pub duration: Option<f64>,
-    /// Start angles by joint [rad] (default: the initial state).
+    /// Start angles by joint \[rad\] (default: the initial state).
     #[serde(default)]
     pub from: BTreeMap<String, f64>,
-    /// Goal angles by joint [rad].
+    /// Goal angles by joint \[rad\].
     #[serde(default)]
     pub to: BTreeMap<String, f64>,
     /// Speed bound [rad/s] (trapezoidal).
@@ -123,7 +123,7 @@ pub enum ShapingSpec {
 pub struct ControllerSpec {
     /// Which controller.
     pub kind: ControllerKind,
-    /// Control rate [Hz]; `None`: continuous.
+    /// Control rate \[Hz\]; `None`: continuous.
     #[serde(default)]
     pub rate: Option<f64>,
     /// PD bandwidth [rad/s].
@@ -214,13 +214,13 @@ pub struct ActuatorSpec {
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Thresholds {
-    /// RMS tracking error [rad], any joint.
+    /// RMS tracking error \[rad\], any joint.
     #[serde(default)]
     pub rms_error: Option<f64>,
-    /// Max tracking error [rad].
+    /// Max tracking error \[rad\].
     #[serde(default)]
     pub max_error: Option<f64>,
-    /// Residual RMS tip deflection after the motion [m], any link.
+    /// Residual RMS tip deflection after the motion \[m\], any link.
     #[serde(default)]
     pub residual_vibration: Option<f64>,
     /// Allowed QP failures.

@@ -32,7 +32,7 @@ pub struct SimulateArgs {
     /// Directory searched for package:// URIs (repeatable).
     #[arg(long = "package-path", value_name = "DIR")]
     pub package_path: Vec<PathBuf>,
-    /// Simulated duration [s].
+    /// Simulated duration \[s\].
     #[arg(long = "t-end", value_name = "T")]
     pub t_end: Option<f64>,
     /// Integrator (see `flexkane integrators`).
@@ -44,10 +44,10 @@ pub struct SimulateArgs {
     /// Absolute tolerance.
     #[arg(long)]
     pub atol: Option<f64>,
-    /// Fixed step [s] (fixed-step methods; makes adaptive ones run at a constant step).
+    /// Fixed step \[s\] (fixed-step methods; makes adaptive ones run at a constant step).
     #[arg(long, value_name = "H")]
     pub step: Option<f64>,
-    /// Output sample interval [s].
+    /// Output sample interval \[s\].
     #[arg(long, value_name = "D")]
     pub dt: Option<f64>,
     /// Initial coordinate NAME=VALUE [rad, m] (repeatable).

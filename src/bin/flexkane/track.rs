@@ -25,7 +25,7 @@ pub struct TrackArgs {
     /// Output directory (overrides the scenario's).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Simulated duration [s] (overrides the scenario's).
+    /// Simulated duration \[s\] (overrides the scenario's).
     #[arg(long = "t-end", value_name = "T")]
     pub t_end: Option<f64>,
 }
