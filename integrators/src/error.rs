@@ -11,6 +11,10 @@ pub enum SystemError {
     /// The state handed to the system is not usable.
     #[error("invalid state: {0}")]
     InvalidState(String),
+    /// A value the system was given or computed (state, acceleration, force) is NaN or
+    /// infinite; the message says which.
+    #[error("{0}")]
+    NonFinite(String),
     /// The mass matrix could not be factorized (not symmetric positive definite).
     #[error("mass matrix is not positive definite: {0}")]
     MassMatrix(String),
@@ -120,12 +124,12 @@ pub enum IntegratorError {
         steps: u64,
     },
     /// The system reported an error.
-    #[error("system error at t = {t:.9e} s: {message}")]
+    #[error("system error at t = {t:.9e} s: {error}")]
     System {
         /// Time \[s\] of the failing evaluation.
         t: f64,
-        /// The system's message.
-        message: String,
+        /// What the system reported.
+        error: SystemError,
     },
     /// Settings were invalid or do not fit the system (checked before the first step).
     #[error(transparent)]

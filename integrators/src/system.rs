@@ -288,10 +288,7 @@ pub struct SystemHandle<'a> {
 }
 
 fn sys_err(t: f64, e: SystemError) -> IntegratorError {
-    IntegratorError::System {
-        t,
-        message: e.to_string(),
-    }
+    IntegratorError::System { t, error: e }
 }
 
 /// Forward-difference increment for component value `x` (Hairer's choice: √(u·max(1e-5, |x|))).

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use flexkane_integrators::{
     build, Driver, Flow, IntegratorConfig, IntegratorError, RunOptions, SampleKind, Stats, Status,
-    SystemHandle,
+    SystemError, SystemHandle,
 };
 use nalgebra::DVector;
 use serde::Serialize;
@@ -252,14 +252,15 @@ fn run_driver(
         Err(failure) => {
             let message = failure.error.to_string();
             // A NaN/inf state, found by the integrator or by the robot's own check of its
-            // inputs and acceleration (`SystemError::InvalidState … is not finite`).
-            let non_finite = match &failure.error {
-                IntegratorError::NonFinite { .. } => true,
-                IntegratorError::System { message, .. } => {
-                    message.starts_with("invalid state") && message.ends_with("is not finite")
-                }
-                _ => false,
-            };
+            // inputs and acceleration.
+            let non_finite = matches!(
+                &failure.error,
+                IntegratorError::NonFinite { .. }
+                    | IntegratorError::System {
+                        error: SystemError::NonFinite(_),
+                        ..
+                    }
+            );
             let stop = if non_finite {
                 StopReason::NonFinite { component: message }
             } else {

@@ -145,7 +145,7 @@ impl<'m> RobotSystem<'m> {
     fn finite(&self, what: &str, x: &DVector<f64>) -> Result<(), SystemError> {
         match x.iter().position(|v| !v.is_finite()) {
             None => Ok(()),
-            Some(i) => Err(SystemError::InvalidState(format!(
+            Some(i) => Err(SystemError::NonFinite(format!(
                 "{what} of coordinate \"{}\" is not finite",
                 self.model.coordinates.names[i]
             ))),
