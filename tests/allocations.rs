@@ -1,0 +1,135 @@
+//! "No heap allocation per dynamics evaluation" and "no allocation per integrator step", checked
+//! by counting the allocator's calls.
+//!
+//! Invariants: after the first call has sized its workspace, `kane::forward_dynamics`,
+//! `kane::inverse_dynamics`, `kane::mass_matrix` and `kane::energy` allocate nothing; and a run
+//! of twice the simulated time (hundreds more steps, the same two output samples) makes exactly
+//! as many allocations as the shorter run, for every integrator family and with the motors locked (prescribed motion): the allocations
+//! of a run are its set-up, not its steps.
+//!
+//! One test function only: the counter is global, so no other test may run beside it.
+
+use std::alloc::System;
+
+use flexkane::kane::{self, Data};
+use flexkane::sim::{self, RobotSystem};
+use flexkane::Model;
+use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};
+use nalgebra::DVector;
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+fn load(urdf: &str, flex: Option<&str>) -> Model {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let opts = flexkane::io::LoadOptions {
+        flexibility: flex.map(|f| root.join(f)),
+        ..Default::default()
+    };
+    flexkane::io::load_robot(&root.join(urdf), &opts)
+        .expect("bundled robot")
+        .model
+}
+
+/// Allocator calls (allocations + reallocations) made by `f`.
+fn allocations(f: impl FnOnce()) -> usize {
+    let region = Region::new(GLOBAL);
+    f();
+    let c = region.change();
+    c.allocations + c.reallocations
+}
+
+#[test]
+fn no_allocation_per_dynamics_evaluation_or_integrator_step() {
+    let paper = load(
+        "robots/paper/paper.urdf",
+        Some("robots/paper/paper_flex.yaml"),
+    );
+    let ur5 = load(
+        "robots/ur5_flex/ur5.urdf",
+        Some("robots/ur5_flex/ur5_flex_links.yaml"),
+    );
+    for model in [&paper, &ur5] {
+        let n = model.dof();
+        let q = DVector::from_fn(n, |i, _| 0.1 * (i as f64 + 1.0).sin());
+        let v = DVector::from_fn(n, |i, _| 0.2 * (i as f64 + 2.0).cos());
+        let tau = DVector::from_fn(n, |i, _| 5.0 * (i as f64).cos());
+        let mut data = Data::new(model);
+        // First calls size nothing further, but run them once outside the count anyway.
+        kane::forward_dynamics(model, &mut data, &q, &v, &tau).unwrap();
+        kane::inverse_dynamics(model, &mut data, &q, &v, &tau).unwrap();
+        let a = allocations(|| {
+            for _ in 0..100 {
+                kane::forward_dynamics(model, &mut data, &q, &v, &tau).unwrap();
+                kane::inverse_dynamics(model, &mut data, &q, &v, &tau).unwrap();
+                kane::mass_matrix(model, &mut data, &q);
+                kane::energy(model, &mut data, &q, &v);
+            }
+        });
+        assert_eq!(
+            a, 0,
+            "{}: dynamics evaluations allocated {a} times",
+            model.name
+        );
+    }
+
+    // The paper's fall (yaw slewing at 0.2 rad/s, no torque), 0.2 s against 0.4 s.
+    let n = paper.dof();
+    let q0 = DVector::zeros(n);
+    let mut v0 = DVector::zeros(n);
+    for c in ["joint1", "joint1.motor"] {
+        v0[paper.coordinates.index(c).unwrap()] = 0.2;
+    }
+    let methods = [
+        (Method::Radau5, None),
+        (Method::Rodas, None),
+        (Method::Dopri5, None),
+        (Method::GeneralizedAlpha, None),
+        (Method::Newmark, None),
+        (Method::ImplicitMidpoint, Some(5e-4)),
+        (Method::Rk4, Some(2e-4)),
+    ];
+    for (method, step, locked) in
+        methods
+            .iter()
+            .map(|&(m, h)| (m, h, false))
+            .chain([(Method::Radau5, None, true)])
+    {
+        let mut cfg = IntegratorConfig::new(method);
+        cfg.common.rtol = 1e-6;
+        cfg.common.atol = Tolerance::Scalar(1e-8);
+        cfg.common.initial_step = step;
+        let run = |t_end: f64| {
+            let mut steps = 0;
+            let a = allocations(|| {
+                let mut system = RobotSystem::new(&paper);
+                if locked {
+                    // Motors held by their brakes: the prescribed-motion dynamics.
+                    system.lock_motors();
+                }
+                let r = sim::run(&mut system, &cfg, &q0, &v0, t_end, t_end, None, &mut |_| {
+                    Flow::Continue
+                })
+                .unwrap();
+                assert!(r.stop.is_completed(), "{method}: {}", r.stop);
+                steps = r.stats.accepted_steps;
+            });
+            (a, steps)
+        };
+        let (a1, s1) = run(0.2);
+        let (a2, s2) = run(0.4);
+        println!(
+            "{method}{}: {s1} steps: {a1} allocations; {s2} steps: {a2} allocations",
+            if locked { " (motors locked)" } else { "" }
+        );
+        assert!(s2 >= s1 + 100, "{method}: {s1} and {s2} steps");
+        assert_eq!(
+            a2,
+            a1,
+            "{method}: {} more steps made {} more allocations",
+            s2 - s1,
+            a2 as i64 - a1 as i64
+        );
+    }
+}
