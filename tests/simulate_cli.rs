@@ -417,3 +417,85 @@ fn track_with_two_motors_on_one_joint_respects_their_combined_limit() {
         );
     }
 }
+
+/// Starts `flexkane ARGS`, waits until its states.csv in `dir` has grown past 20 lines, sends
+/// SIGINT (what Ctrl-C does) and returns the exit code and the summary.
+fn interrupt(args: &[&str], dir: &Path) -> (i32, serde_json::Value, usize) {
+    let mut child = bin().args(args).spawn().unwrap();
+    let states = dir.join("states.csv");
+    let start = std::time::Instant::now();
+    loop {
+        let lines = std::fs::read_to_string(&states).map_or(0, |s| s.lines().count());
+        if lines > 20 {
+            break;
+        }
+        assert!(start.elapsed().as_secs() < 60, "no rows after 60 s");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "ended before the interrupt"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let code = child.wait().unwrap().code().unwrap_or(-1);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let rows = std::fs::read_to_string(&states).unwrap().lines().count() - 1;
+    (code, summary, rows)
+}
+
+/// Ctrl-C ends `simulate` and `track` cleanly: exit 4, `summary.json` with stop reason
+/// `interrupted` at the time reached, and the rows up to it (one per 5 ms sample, plus the last
+/// state reached).
+#[test]
+fn ctrl_c_stops_simulate_and_track_cleanly() {
+    let dir = tmp("ctrlc_simulate");
+    let scen = root().join("robots/paper/fall.yaml");
+    // RK4 at 2e-5 s: about 2 simulated seconds per wall second, 1000 s would take minutes.
+    let (code, summary, rows) = interrupt(
+        &[
+            "simulate",
+            scen.to_str().unwrap(),
+            "--integrator",
+            "rk4",
+            "--step",
+            "2e-5",
+            "--t-end",
+            "1000",
+            "--out",
+            dir.to_str().unwrap(),
+            "--quiet",
+            "--no-plots",
+        ],
+        &dir,
+    );
+    assert_eq!(code, 4, "{summary}");
+    assert_eq!(summary["stop"]["kind"], "interrupted", "{summary}");
+    let t = summary["final_time"].as_f64().unwrap();
+    assert!(t > 0.1 && t < 1000.0, "{t}");
+    let grid = (t / 0.005).floor() as usize + 1;
+    assert!(rows == grid || rows == grid + 1, "{rows} rows for t = {t}");
+
+    let dir = tmp("ctrlc_track");
+    let scen = root().join("robots/paper/track.yaml");
+    let (code, summary, rows) = interrupt(
+        &[
+            "track",
+            scen.to_str().unwrap(),
+            "--t-end",
+            "5000",
+            "--out",
+            dir.to_str().unwrap(),
+            "--quiet",
+        ],
+        &dir,
+    );
+    assert_eq!(code, 4, "{summary}");
+    assert_eq!(summary["stop"]["kind"], "interrupted", "{summary}");
+    let t = summary["final_time"].as_f64().unwrap();
+    assert!(t > 0.0 && t < 5000.0 && rows > 20, "t = {t}, {rows} rows");
+}

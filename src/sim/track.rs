@@ -38,6 +38,8 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 use flexkane_integrators::Flow;
 use nalgebra::{DVector, Vector3};
@@ -228,6 +230,17 @@ pub struct Thresholds {
     pub qp_failures: Option<usize>,
 }
 
+/// How a tracking run is watched from outside: a stop flag and a progress callback (the CLI's
+/// Ctrl-C handler and progress bar).
+#[derive(Default)]
+pub struct TrackOptions<'a> {
+    /// Set to stop cleanly at the next output sample (rows and summary kept, stop reason
+    /// `interrupted`).
+    pub stop: Option<&'a AtomicBool>,
+    /// Called at every output sample with (t, t_end) \[s\].
+    pub progress: Option<&'a mut dyn FnMut(f64, f64)>,
+}
+
 /// What a tracking run produced.
 #[derive(Debug)]
 pub struct TrackResult {
@@ -376,8 +389,13 @@ fn allocation(
     Ok(cfg)
 }
 
-/// Run a tracking scenario (its `reference` and `controller` blocks are required).
-pub fn run_tracking(s: &Scenario, scenario_path: Option<PathBuf>) -> Result<TrackResult, JobError> {
+/// Run a tracking scenario (its `reference` and `controller` blocks are required), watched by
+/// `opts` (stop flag, progress).
+pub fn run_tracking(
+    s: &Scenario,
+    scenario_path: Option<PathBuf>,
+    mut opts: TrackOptions<'_>,
+) -> Result<TrackResult, JobError> {
     let r = s
         .reference
         .as_ref()
@@ -465,7 +483,11 @@ pub fn run_tracking(s: &Scenario, scenario_path: Option<PathBuf>) -> Result<Trac
     let mut energy_data = crate::kane::Data::new(&model);
     let mut out_err = None;
     let mut row: Vec<f64> = Vec::with_capacity(4 * n);
+    let started = Instant::now();
     let result = sim.advance_to_with(s.duration, &mut |smp| {
+        if let Some(p) = opts.progress.as_mut() {
+            p(smp.t, s.duration);
+        }
         let e = crate::kane::energy(&model, &mut energy_data, smp.q, smp.v).total;
         if let Err(err) = states.write_row(
             smp.t,
@@ -491,8 +513,12 @@ pub fn run_tracking(s: &Scenario, scenario_path: Option<PathBuf>) -> Result<Trac
                 return Flow::Stop;
             }
         }
+        if opts.stop.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            return Flow::Stop;
+        }
         Flow::Continue
     });
+    let wall_time = started.elapsed().as_secs_f64();
     if let Some(e) = out_err {
         return Err(JobError::Output(e));
     }
@@ -525,6 +551,7 @@ pub fn run_tracking(s: &Scenario, scenario_path: Option<PathBuf>) -> Result<Trac
         newton_iterations: st.newton_iterations,
     };
     summary.final_time = result.t;
+    summary.wall_time = wall_time;
     summary.max_tip = max_tip;
     summary.stop = match &result.status {
         super::simulator::AdvanceStatus::Reached => super::StopReason::Completed,

@@ -52,3 +52,62 @@ pub fn report_load_error(e: &LoadError) -> ExitCode {
     );
     ExitCode::from(EXIT_INVALID)
 }
+
+/// A flag set by Ctrl-C, for a run to stop cleanly at its next sample (rows and summary kept,
+/// exit code 4). A second Ctrl-C while stopping exits at once with 130, as usual.
+pub fn stop_on_ctrl_c() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let flag = std::sync::Arc::clone(&stop);
+    // Fails only if a handler is already set (a second run in the same process): keep that one.
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+    stop
+}
+
+/// The progress bar of a long run on stderr: simulated time and rate against real time, shown
+/// only when stderr is a terminal, `--quiet` is off and the run has taken over a second.
+pub struct Progress {
+    bar: indicatif::ProgressBar,
+    show: bool,
+    started: std::time::Instant,
+}
+
+impl Progress {
+    /// A hidden bar that [`Progress::update`] reveals after one second.
+    pub fn new(quiet: bool) -> Self {
+        Self {
+            bar: indicatif::ProgressBar::hidden(),
+            show: !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            started: std::time::Instant::now(),
+        }
+    }
+
+    /// The run has reached `t` of `t_end` \[s\].
+    pub fn update(&self, t: f64, t_end: f64) {
+        let wall = self.started.elapsed().as_secs_f64();
+        if !self.show || wall <= 1.0 {
+            return;
+        }
+        if self.bar.is_hidden() {
+            self.bar
+                .set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            self.bar.set_length(1000);
+            self.bar.set_style(
+                indicatif::ProgressStyle::with_template("{bar:40} t = {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+        }
+        self.bar.set_position((1000.0 * t / t_end) as u64);
+        self.bar
+            .set_message(format!("{t:.3} / {t_end} s ({:.2}× real time)", t / wall));
+    }
+
+    /// Removes the bar (before the run's report is printed).
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}

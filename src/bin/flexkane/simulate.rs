@@ -2,9 +2,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::time::Instant;
 
 use clap::Args;
 use flexkane::sim::job::{run_scenario, JobError, JobOptions};
@@ -175,34 +172,9 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
             return ExitCode::from(EXIT_INVALID);
         }
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        // A second Ctrl-C while stopping kills the process as usual.
-        let _ = ctrlc::set_handler(move || {
-            if stop.swap(true, Ordering::SeqCst) {
-                std::process::exit(130);
-            }
-        });
-    }
-    let show = !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let started = Instant::now();
-    let bar = indicatif::ProgressBar::hidden();
-    let mut progress = |t: f64, t_end: f64| {
-        if show && started.elapsed().as_secs_f64() > 1.0 {
-            if bar.is_hidden() {
-                bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
-                bar.set_length(1000);
-                bar.set_style(
-                    indicatif::ProgressStyle::with_template("{bar:40} t = {msg}")
-                        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-                );
-            }
-            let rate = t / started.elapsed().as_secs_f64();
-            bar.set_position((1000.0 * t / t_end) as u64);
-            bar.set_message(format!("{t:.3} / {t_end} s ({rate:.2}× real time)"));
-        }
-    };
+    let stop = crate::common::stop_on_ctrl_c();
+    let bar = crate::common::Progress::new(args.quiet);
+    let mut progress = |t: f64, t_end: f64| bar.update(t, t_end);
     let opts = JobOptions {
         scenario_path: path,
         compare_rigid: args.compare_rigid,
@@ -211,7 +183,7 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
         overrides,
     };
     let result = run_scenario(&scenario, opts);
-    bar.finish_and_clear();
+    bar.finish();
     match result {
         Ok(r) => {
             let s = &r.summary;

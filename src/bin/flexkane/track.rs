@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::Args;
 use flexkane::sim::job::JobError;
-use flexkane::sim::track::run_tracking;
+use flexkane::sim::track::{run_tracking, TrackOptions};
 use flexkane::sim::Scenario;
 
 use crate::common::{report_load_error, EXIT_INVALID};
@@ -28,6 +28,9 @@ pub struct TrackArgs {
     /// Simulated duration \[s\] (overrides the scenario's).
     #[arg(long = "t-end", value_name = "T")]
     pub t_end: Option<f64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Run `flexkane track`.
@@ -45,12 +48,22 @@ pub fn run(args: &TrackArgs) -> ExitCode {
     if let Some(t) = args.t_end {
         s.duration = t;
     }
-    match run_tracking(&s, Some(args.scenario.clone())) {
+    let stop = crate::common::stop_on_ctrl_c();
+    let bar = crate::common::Progress::new(args.quiet);
+    let mut progress = |t: f64, t_end: f64| bar.update(t, t_end);
+    let opts = TrackOptions {
+        stop: Some(&stop),
+        progress: Some(&mut progress),
+    };
+    let result = run_tracking(&s, Some(args.scenario.clone()), opts);
+    bar.finish();
+    match result {
         Ok(r) => {
             println!(
-                "{}: {} s simulated; stop: {}",
+                "{}: {} s simulated in {:.3} s wall; stop: {}",
                 r.dir.display(),
                 r.summary.final_time,
+                r.summary.wall_time,
                 r.summary.stop
             );
             if let Some(m) = &r.metrics {
