@@ -9,13 +9,15 @@
 //! finite-element model (`scripts/deluca_fe.py`, 200 Hermite elements) gives 2.1783, 15.9145 and
 //! 0.4797, 1.7966 Hz.
 //!
-//! flexkane uses clamped-free shapes. On the same clamped-mass problems they converge from
+//! With `mode_shape: clamped-mass` (shapes built for the tip load) two modes per link give the
+//! finite-element values to their four decimals (last test). With the default clamped-free
+//! shapes, on the same clamped-mass problems they converge from
 //! above (Rayleigh–Ritz), fast for the first mode and slowly (≈1/n) for the second, because every
 //! clamped-free shape has zero curvature at the tip while a tip rotary inertia needs a tip bending
 //! moment. Measured (Hz; 2 / 8 / 24 modes): link 2: 2.1835 / 2.1786 / 2.1784 and
 //! 18.76 / 16.53 / 16.11; link 1: 0.5003 / 0.4842 / 0.4811 and 2.8025 / 1.9750 / 1.8526.
 //! That is the remaining difference: 0.3 % on the first frequencies, 1.3 % and 3.1 % on the
-//! second ones at 24 modes. Clamped-mass shapes would remove it (not implemented yet).
+//! second ones at 24 modes, which the clamped-mass shapes remove.
 //!
 //! The coupled arm with joints locked (what `flexkane modes` computes) also converges from above:
 //! 0.456 / 0.446 / 0.443, 2.581 / 2.355 / 2.222, 3.188 / 2.728 / 2.695, 19.06 / 17.43 / 16.97 Hz
@@ -109,6 +111,10 @@ fn frequencies(model: &Model) -> Vec<f64> {
 
 /// One link clamped at its hub with a lumped tip load (mass [kg], rotary inertia [kg·m²]).
 fn clamped_mass(n: usize, tip_mass: f64, tip_inertia: f64) -> Model {
+    clamped_mass_with(n, tip_mass, tip_inertia, ModeShape::ClampedFree)
+}
+
+fn clamped_mass_with(n: usize, tip_mass: f64, tip_inertia: f64, shape: ModeShape) -> Model {
     let mut b = ModelBuilder::new("clamped-mass");
     b.root("hub", RigidInertia::zero());
     b.gravity(Vector3::zeros());
@@ -119,7 +125,10 @@ fn clamped_mass(n: usize, tip_mass: f64, tip_inertia: f64) -> Model {
             Joint::revolute("hub", at(0.0, 0.0, 0.0), Vector3::z()),
             line_plus(0.0, 0.0),
         )
-        .with_beam(beam(n)),
+        .with_beam(Beam {
+            mode_shape: shape,
+            ..beam(n)
+        }),
     );
     let tip = RigidInertia {
         mass: tip_mass,
@@ -196,4 +205,32 @@ fn coupled_arm_frequencies_converge_from_above() {
         "coupled (2/4/6 modes): {:?}",
         table.iter().map(|t| t[..4].to_vec()).collect::<Vec<_>>()
     );
+}
+
+/// Clamped-mass shapes built for the tip load the link carries (taken from the outboard body,
+/// no tip values given) are the exact eigenfunctions of these problems: two modes give the
+/// finite-element frequencies (`scripts/deluca_fe.py`, 200 Hermite elements) to its accuracy, and
+/// the published 2.18 / 15.91 and 0.48 / 1.80 Hz, where 24 clamped-free modes missed the second
+/// frequency by 1.3 % and 3.1 %.
+#[test]
+fn clamped_mass_shapes_give_the_published_frequencies_with_two_modes() {
+    for (m, j, fe, published) in [
+        (0.1, 0.0005, [2.1783, 15.9145], [2.18, 15.91]),
+        (1.2, 0.13383, [0.4797, 1.7966], [0.48, 1.80]),
+    ] {
+        let f = frequencies(&clamped_mass_with(2, m, j, ModeShape::ClampedMass));
+        println!(
+            "tip {m} kg, {j} kg·m²: clamped-mass, 2 modes: {:.5} {:.5} Hz",
+            f[0], f[1]
+        );
+        for k in 0..2 {
+            assert!(
+                (f[k] - fe[k]).abs() < 1e-4 * fe[k] + 5e-5,
+                "tip {m}: mode {k}: {} vs FE {}",
+                f[k],
+                fe[k]
+            );
+            assert!((f[k] - published[k]).abs() < 0.005 + 0.003 * published[k]);
+        }
+    }
 }

@@ -66,7 +66,7 @@ fn damped_fall_never_gains_energy() {
         j.damping = 50.0;
         if let (Some(beam), Some(modes)) = (b.beam.as_mut(), b.modes.as_mut()) {
             beam.damping_ratio = 0.02;
-            *modes = flexkane::model::BeamModes::new(beam);
+            *modes = flexkane::model::BeamModes::new(beam, modes.tip);
         }
     }
     let e = energies(&model, 3.0, 1e-8);

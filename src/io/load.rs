@@ -838,6 +838,18 @@ fn beam_for(
     if !ok {
         return None;
     }
+    let clamped_mass = lf
+        .mode_shape
+        .as_ref()
+        .is_some_and(|m| m.value == ModeShape::ClampedMass);
+    for given in [&lf.tip_mass, &lf.tip_inertia].into_iter().flatten() {
+        if !clamped_mass {
+            sink.warn(
+                &given.loc,
+                "has no effect with clamped-free shapes: set mode_shape: clamped-mass to build the modes for this tip load",
+            );
+        }
+    }
     Some(Beam {
         length,
         origin,
@@ -851,6 +863,8 @@ fn beam_for(
             .mode_shape
             .as_ref()
             .map_or(ModeShape::ClampedFree, |m| m.value),
+        tip_mass: lf.tip_mass.as_ref().map(|m| m.value),
+        tip_inertia: lf.tip_inertia.as_ref().map(|m| m.value),
         damping_ratio: lf.damping_ratio.as_ref().map_or(0.0, |d| d.value),
         geometric_stiffening: lf
             .geometric_stiffening

@@ -131,6 +131,7 @@ impl ModelBuilder {
             attachment: Vec::new(),
             attachment_x: 0.0,
         }];
+        let tips = outboard_tip_loads(&self.specs);
         for (i, spec) in self.specs.into_iter().enumerate() {
             let index = i + 1;
             if spec.parent >= index {
@@ -152,7 +153,7 @@ impl ModelBuilder {
                     ),
                 });
             }
-            let modes = spec.beam.as_ref().map(BeamModes::new);
+            let modes = spec.beam.as_ref().map(|b| BeamModes::new(b, tips[i]));
             let mut spec = spec;
             if let (Some(beam), Some(m)) = (&spec.beam, &modes) {
                 if spec.inertia.mass == 0.0
@@ -445,6 +446,8 @@ impl Beam {
             modes_y,
             modes_z,
             mode_shape: super::ModeShape::ClampedFree,
+            tip_mass: None,
+            tip_inertia: None,
             damping_ratio: 0.0,
             geometric_stiffening: true,
         }
@@ -466,4 +469,53 @@ impl Beam {
                 }),
         )
     }
+}
+
+/// For each spec, the tip load its `clamped-mass` shapes are built for: the beam's own
+/// `tip_mass` / `tip_inertia` where given, else the bodies outboard of it lumped at its tip in
+/// the zero configuration (their mass, and their rotary inertia about each bending rotation axis
+/// through the tip). Zero for rigid links.
+fn outboard_tip_loads(specs: &[BodySpec]) -> Vec<super::TipLoad> {
+    let n = specs.len();
+    let mut loads = vec![super::TipLoad::default(); n];
+    for (i, spec) in specs.iter().enumerate() {
+        let Some(beam) = &spec.beam else { continue };
+        // Poses (zero configuration) of the descendants of body i + 1 in its frame; specs are in
+        // topological order, so one forward pass finds them all.
+        let mut pose: Vec<Option<Isometry3<f64>>> = vec![None; n];
+        let mut lumped = super::RigidInertia::zero();
+        for k in i + 1..n {
+            let parent = specs[k].parent;
+            let base = if parent == i + 1 {
+                Some(Isometry3::identity())
+            } else if parent >= 1 {
+                pose[parent - 1]
+            } else {
+                None
+            };
+            if let Some(b) = base {
+                let p = b * specs[k].joint.origin;
+                lumped = lumped.combined(&specs[k].inertia.transformed(&p));
+                pose[k] = Some(p);
+            }
+        }
+        let r = beam.rotation.matrix();
+        let (axis, dy, dz) = (r.column(0), r.column(1), r.column(2));
+        let tip = beam.origin + axis * beam.length;
+        let about = |n: Vector3<f64>| {
+            let d = lumped.com - tip;
+            let i_tip = lumped.inertia_com
+                + lumped.mass * (nalgebra::Matrix3::identity() * d.dot(&d) - d * d.transpose());
+            n.dot(&(i_tip * n))
+        };
+        loads[i] = super::TipLoad {
+            mass: beam.tip_mass.unwrap_or(lumped.mass),
+            // y modes rotate about a × d_y = d_z, z modes about a × d_z = −d_y.
+            inertia: [
+                beam.tip_inertia.unwrap_or_else(|| about(dz.into_owned())),
+                beam.tip_inertia.unwrap_or_else(|| about(dy.into_owned())),
+            ],
+        };
+    }
+    loads
 }

@@ -26,7 +26,7 @@ pub mod modal;
 
 pub use builder::{line_mass_inertia, BodySpec, ModelBuilder};
 pub use coordinates::{CoordKind, CoordinateLayout};
-pub use modal::{BeamModes, ModeShape};
+pub use modal::{BeamModes, ModeFunction, ModeShape, TipLoad};
 
 use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
 use serde::Serialize;
@@ -232,8 +232,15 @@ pub struct Beam {
     pub modes_z: usize,
     /// Shape functions used.
     pub mode_shape: ModeShape,
-    /// Modal damping ratio ζ [-] applied to every mode (stiffness-proportional at each mode's
-    /// clamped-free frequency). Default 0.
+    /// Tip mass \[kg\] the `clamped-mass` shapes are built for; `None`: the mass of all the
+    /// bodies outboard of the link (lumped at its tip).
+    pub tip_mass: Option<f64>,
+    /// Tip rotary inertia \[kg·m²\] the `clamped-mass` shapes are built for, about each bending
+    /// rotation axis through the tip; `None`: that of the outboard bodies about the tip, in the
+    /// zero configuration (per bending direction).
+    pub tip_inertia: Option<f64>,
+    /// Modal damping ratio ζ [-] applied to every mode (at each mode's own frequency, clamped-free
+    /// or clamped-mass). Default 0.
     pub damping_ratio: f64,
     /// Whether the motion-induced geometric stiffness of the axial inertial load is included.
     pub geometric_stiffening: bool,

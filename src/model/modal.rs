@@ -25,19 +25,204 @@ pub enum ModeShape {
     /// Eigenfunctions of a clamped-free Euler–Bernoulli beam (cantilever).
     #[default]
     ClampedFree,
+    /// Eigenfunctions of a cantilever carrying a lumped tip load (mass M, rotary inertia J at
+    /// x = L), as De Luca & Siciliano (1991) use: the beam's own frequencies with what it carries
+    /// are exact with one mode each (see [`TipLoad`]).
+    ClampedMass,
 }
 
 impl ModeShape {
-    /// Parse the YAML / URDF spelling (`clamped-free`).
+    /// Parse the YAML / URDF spelling (`clamped-free`, `clamped-mass`).
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "clamped-free" => Some(ModeShape::ClampedFree),
+            "clamped-mass" => Some(ModeShape::ClampedMass),
             _ => None,
         }
     }
 
     /// The accepted spellings, for error messages.
-    pub const NAMES: &'static [&'static str] = &["clamped-free"];
+    pub const NAMES: &'static [&'static str] = &["clamped-free", "clamped-mass"];
+}
+
+/// The tip load a clamped-mass beam's shape functions are built for: mass `M` \[kg\] at x = L
+/// and rotary inertia \[kg·m²\] about the axis of each bending rotation through the tip
+/// (`inertia[0]` for the y modes, whose rotation axis is the beam's z, `inertia[1]` for the z
+/// modes). It shapes the modes only; the bodies the link carries are modelled as bodies.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TipLoad {
+    /// Tip mass M \[kg\].
+    pub mass: f64,
+    /// Tip rotary inertia J \[kg·m²\] for the y and the z modes.
+    pub inertia: [f64; 2],
+}
+
+/// The 2 × 2 boundary-condition matrix at the tip of a clamped beam with tip load, for
+/// `x = βL`, `mu = M/(ρL)`, `j = J/(ρL³)`, with φ = C₁(sin βx − sinh βx) + C₂(cos βx − cosh βx)
+/// (clamped root). Rows: moment `EI φ''(L) = ω² J φ'(L)` and shear `EI φ'''(L) = −ω² M φ(L)`,
+/// both divided by β² resp. β³ and by cosh x. Also returns the scaled sums C₁ + C₂ of each row's
+/// null vector (C₁, C₂) = (a_r2, −a_r1), written without cancellation.
+fn tip_conditions(x: f64, mu: f64, j: f64) -> ([[f64; 2]; 2], [f64; 2]) {
+    let em = (-x).exp();
+    let em2 = em * em;
+    let u = 2.0 * em / (1.0 + em2); // 1/cosh x
+    let t = (1.0 - em2) / (1.0 + em2); // tanh x
+    let tm1 = -2.0 * em2 / (1.0 + em2); // tanh x − 1
+    let (s, c) = x.sin_cos();
+    let jx3 = j * x * x * x;
+    let mx = mu * x;
+    let a = [
+        [
+            -s * u - t - jx3 * (c * u - 1.0),
+            -c * u - 1.0 + jx3 * (s * u + t),
+        ],
+        [
+            -c * u - 1.0 + mx * (s * u - t),
+            s * u - t + mx * (c * u - 1.0),
+        ],
+    ];
+    // Row 1: (C₁, C₂) = (a12, −a11); row 2: (a22, −a21).
+    let sum1 = tm1 + u * (s - c) + jx3 * (tm1 + u * (s + c));
+    let sum2 = -tm1 + u * (s + c) + mx * (tm1 + u * (c - s));
+    (a, [sum1, sum2])
+}
+
+/// Roots `β_n L` of the clamped-mass frequency equation, ascending, for the mass ratio
+/// `mu = M/(ρL)` and inertia ratio `j = J/(ρL³)`:
+///
+/// ```text
+/// 1 + cos x cosh x + μx(cos x sinh x − sin x cosh x) − j x³(sin x cosh x + cos x sinh x)
+///   + μ j x⁴(1 − cos x cosh x) = 0
+/// ```
+///
+/// the determinant of the two tip conditions expanded and divided by −cosh x so that no large terms
+/// cancel. With `mu = j = 0` these are the clamped-free roots. Bracketed on a grid of 1/200 rad
+/// and refined by bisection to machine precision.
+pub fn clamped_mass_roots(n: usize, mu: f64, j: f64) -> Vec<f64> {
+    let det = |x: f64| {
+        let em = (-x).exp();
+        let u = 2.0 * em / (1.0 + em * em);
+        let t = (1.0 - em * em) / (1.0 + em * em);
+        let (s, c) = x.sin_cos();
+        -(u + c) + mu * x * (s - t * c) + j * x.powi(3) * (s + t * c) - j * mu * x.powi(4) * (u - c)
+    };
+    let mut roots = Vec::with_capacity(n);
+    let dx = 0.005;
+    let mut x0 = 1e-3;
+    let mut d0 = det(x0);
+    while roots.len() < n && x0 < 1e4 {
+        let x1 = x0 + dx;
+        let d1 = det(x1);
+        if d0 == 0.0 {
+            roots.push(x0);
+        } else if d0.signum() != d1.signum() {
+            let (mut lo, mut hi, mut dlo) = (x0, x1, d0);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
+                }
+                let dm = det(mid);
+                if dm.signum() == dlo.signum() {
+                    lo = mid;
+                    dlo = dm;
+                } else {
+                    hi = mid;
+                }
+            }
+            roots.push(0.5 * (lo + hi));
+        }
+        x0 = x1;
+        d0 = d1;
+    }
+    roots
+}
+
+/// One clamped-mass eigenfunction `φ = C₁(sin βx − sinh βx) + C₂(cos βx − cosh βx)`, scaled
+/// to `φ(L) = 1`, evaluated with the hyperbolic parts as `½[(C₁ + C₂)e^{βx} + (C₂ − C₁)e^{−βx}]`
+/// so that high modes keep their accuracy.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClampedMassMode {
+    /// Wave number β [1/m].
+    pub beta: f64,
+    /// Beam length \[m\].
+    pub length: f64,
+    c1: f64,
+    c2: f64,
+    /// C₁ + C₂, accurate (small for high modes).
+    sum: f64,
+    scale: f64,
+}
+
+impl ClampedMassMode {
+    /// The mode of root `beta_l` = βL of [`clamped_mass_roots`] for the same `mu`, `j`.
+    pub fn new(beta_l: f64, length: f64, mu: f64, j: f64) -> Self {
+        let (a, sums) = tip_conditions(beta_l, mu, j);
+        let n1 = a[0][0].hypot(a[0][1]);
+        let n2 = a[1][0].hypot(a[1][1]);
+        let (c1, c2, sum) = if n1 >= n2 {
+            (a[0][1], -a[0][0], sums[0])
+        } else {
+            (a[1][1], -a[1][0], sums[1])
+        };
+        let mut m = ClampedMassMode {
+            beta: beta_l / length,
+            length,
+            c1,
+            c2,
+            sum,
+            scale: 1.0,
+        };
+        m.scale = 1.0 / m.raw(length).0;
+        m
+    }
+
+    fn raw(&self, x: f64) -> (f64, f64, f64) {
+        let b = self.beta;
+        let z = b * x;
+        let (s, c) = z.sin_cos();
+        let (ep, em) = (z.exp(), (-z).exp());
+        let diff = self.c2 - self.c1;
+        let h = 0.5 * (self.sum * ep + diff * em); // C₁ sinh z + C₂ cosh z
+        let hd = 0.5 * (self.sum * ep - diff * em); // C₁ cosh z + C₂ sinh z
+        let value = self.c1 * s + self.c2 * c - h;
+        let slope = b * (self.c1 * c - self.c2 * s - hd);
+        let curv = b * b * (-self.c1 * s - self.c2 * c - h);
+        (value, slope, curv)
+    }
+
+    /// Scaled value φ(x) \[-\], slope φ'(x) [1/m] and curvature φ''(x) [1/m²].
+    pub fn eval(&self, x: f64) -> (f64, f64, f64) {
+        let (v, s, c) = self.raw(x);
+        (v * self.scale, s * self.scale, c * self.scale)
+    }
+}
+
+/// One assumed-mode shape function of either family.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ModeFunction {
+    /// Clamped-free eigenfunction.
+    ClampedFree(ClampedFreeMode),
+    /// Clamped-mass eigenfunction.
+    ClampedMass(ClampedMassMode),
+}
+
+impl ModeFunction {
+    /// Value φ(x) \[-\] (φ(L) = 1), slope φ'(x) [1/m] and curvature φ''(x) [1/m²].
+    pub fn eval(&self, x: f64) -> (f64, f64, f64) {
+        match self {
+            ModeFunction::ClampedFree(m) => m.eval(x),
+            ModeFunction::ClampedMass(m) => m.eval(x),
+        }
+    }
+
+    /// Wave number β [1/m].
+    pub fn beta(&self) -> f64 {
+        match self {
+            ModeFunction::ClampedFree(m) => m.beta,
+            ModeFunction::ClampedMass(m) => m.beta,
+        }
+    }
 }
 
 /// Roots `β_n L` of the clamped-free frequency equation `cos x · cosh x + 1 = 0`, ascending.
@@ -199,7 +384,7 @@ pub fn composite_rule(length: f64, panels: usize, points: usize) -> (Vec<f64>, V
 #[derive(Clone, Debug, PartialEq)]
 pub struct BeamModes {
     /// Shape functions, one per mode (y modes first, then z modes).
-    pub shapes: Vec<ClampedFreeMode>,
+    pub shapes: Vec<ModeFunction>,
     /// Bending direction of each mode (unit, body frame).
     pub directions: Vec<Vector3<f64>>,
     /// Neutral axis (unit, body frame).
@@ -219,7 +404,7 @@ pub struct BeamModes {
     /// Modal stiffness ∫EI φ_j'' φ_k'' dx [N/m] (zero between different directions).
     pub stiffness: DMatrix<f64>,
     /// Modal damping matrix [N·s/m]: `2 ζ ω_k m_kk` on the diagonal (ω_k the mode's own
-    /// clamped-free frequency).
+    /// frequency, [`BeamModes::frequencies`]).
     pub damping: DMatrix<f64>,
     /// ∫ φ_j' φ_k' dx [1/m] (same direction).
     pub geo_unit: DMatrix<f64>,
@@ -227,13 +412,16 @@ pub struct BeamModes {
     pub geo_linear: DMatrix<f64>,
     /// ∫ (L² − x²)/2 · φ_j' φ_k' dx \[m\] (same direction).
     pub geo_quadratic: DMatrix<f64>,
-    /// Clamped-free natural frequency of each mode taken alone [rad/s]: `(β_k L)² √(EI/(ρ L⁴))`.
+    /// Natural frequency of each mode taken alone [rad/s]: `(β_k L)² √(EI/(ρ L⁴))`, of the
+    /// clamped-free beam or of the clamped beam with its tip load.
     pub frequencies: Vec<f64>,
+    /// The tip load the clamped-mass shapes were built for (zero for clamped-free).
+    pub tip: TipLoad,
 }
 
 impl BeamModes {
-    /// Compute the modal data of a beam.
-    pub fn new(beam: &Beam) -> Self {
+    /// Compute the modal data of a beam (clamped-free shapes, or clamped-mass shapes for `tip`).
+    pub fn new(beam: &Beam, tip: TipLoad) -> Self {
         let l = beam.length;
         let rho = beam.mass_per_length;
         let axis = beam.rotation.matrix().column(0).into_owned();
@@ -243,19 +431,35 @@ impl BeamModes {
         let mut directions = Vec::new();
         let mut eis = Vec::new();
         let mut frequencies = Vec::new();
-        for (count, dir, ei) in [
-            (beam.modes_y, dy, beam.flexural_rigidity_y),
-            (beam.modes_z, dz, beam.flexural_rigidity_z),
+        let tip = match beam.mode_shape {
+            ModeShape::ClampedFree => TipLoad::default(),
+            ModeShape::ClampedMass => tip,
+        };
+        for (count, dir, ei, j_tip) in [
+            (beam.modes_y, dy, beam.flexural_rigidity_y, tip.inertia[0]),
+            (beam.modes_z, dz, beam.flexural_rigidity_z, tip.inertia[1]),
         ] {
-            for bl in clamped_free_roots(count) {
-                shapes.push(ClampedFreeMode::new(bl, l));
+            let (mu, j) = (tip.mass / (rho * l), j_tip / (rho * l.powi(3)));
+            let roots = match beam.mode_shape {
+                ModeShape::ClampedFree => clamped_free_roots(count),
+                ModeShape::ClampedMass => clamped_mass_roots(count, mu, j),
+            };
+            for bl in roots {
+                shapes.push(match beam.mode_shape {
+                    ModeShape::ClampedFree => {
+                        ModeFunction::ClampedFree(ClampedFreeMode::new(bl, l))
+                    }
+                    ModeShape::ClampedMass => {
+                        ModeFunction::ClampedMass(ClampedMassMode::new(bl, l, mu, j))
+                    }
+                });
                 directions.push(dir);
                 eis.push(ei);
                 frequencies.push(bl * bl * (ei / (rho * l.powi(4))).sqrt());
             }
         }
         let n = shapes.len();
-        let beta_max = shapes.iter().map(|s| s.beta).fold(1.0 / l, f64::max);
+        let beta_max = shapes.iter().map(|s| s.beta()).fold(1.0 / l, f64::max);
         let panels = ((beta_max * l / 2.0).ceil() as usize).max(4);
         let (xs, ws) = composite_rule(l, panels, 16);
 
@@ -309,6 +513,7 @@ impl BeamModes {
             geo_linear,
             geo_quadratic,
             frequencies,
+            tip,
         }
     }
 
@@ -347,7 +552,7 @@ impl BeamModes {
         let beta_max = self
             .shapes
             .iter()
-            .map(|s| s.beta)
+            .map(|s| s.beta())
             .fold(1.0 / self.length, f64::max);
         let panels = ((beta_max * x / 2.0).ceil() as usize).max(4);
         let (xs, ws) = composite_rule(x, panels, 16);
@@ -387,6 +592,80 @@ impl BeamModes {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// With no tip load the clamped-mass family is the clamped-free one.
+    #[test]
+    fn clamped_mass_without_load_is_clamped_free() {
+        let (a, b) = (clamped_mass_roots(6, 0.0, 0.0), clamped_free_roots(6));
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-12 * y, "{x} vs {y}");
+        }
+        for &bl in &b[..6] {
+            let (m, f) = (
+                ClampedMassMode::new(bl, 2.0, 0.0, 0.0),
+                ClampedFreeMode::new(bl, 2.0),
+            );
+            for i in 0..=20 {
+                let x = 0.1 * i as f64;
+                let (p, q) = (m.eval(x), f.eval(x));
+                let scale = bl * bl / 4.0;
+                assert!((p.0 - q.0).abs() < 1e-9, "βL {bl} x {x}: {p:?} {q:?}");
+                assert!((p.1 - q.1).abs() < 1e-9 * bl, "βL {bl} x {x}: {p:?} {q:?}");
+                assert!(
+                    (p.2 - q.2).abs() < 1e-9 * scale,
+                    "βL {bl} x {x}: {p:?} {q:?}"
+                );
+            }
+        }
+    }
+
+    /// A tip mass equal to the beam's mass (μ = 1): the published roots (Blevins, *Formulas for
+    /// natural frequency and mode shape*, cantilever with end mass: λ₁ = 1.24792, λ₂ = 4.03114),
+    /// and every root satisfies the closed-form equation
+    /// 1 + cos x cosh x + μx(cos x sinh x − sin x cosh x) = 0 (scaled by 1/cosh² x).
+    #[test]
+    fn tip_mass_roots_match_published_values_and_the_closed_form() {
+        let r = clamped_mass_roots(6, 1.0, 0.0);
+        assert!((r[0] - 1.24792).abs() < 1e-5, "{}", r[0]);
+        assert!((r[1] - 4.03114).abs() < 1e-5, "{}", r[1]);
+        for mu in [0.1, 1.0, 5.0] {
+            for &x in &clamped_mass_roots(6, mu, 0.0) {
+                let (ch, sh) = (x.cosh(), x.sinh());
+                let g = (1.0 + x.cos() * ch + mu * x * (x.cos() * sh - x.sin() * ch)) / (ch * ch);
+                assert!(g.abs() < 1e-12, "μ {mu}, root {x}: residual {g}");
+            }
+        }
+    }
+
+    /// The shapes satisfy their boundary conditions: clamped root, and at the tip
+    /// EI φ''(L) = ω² J φ'(L), EI φ'''(L) = −ω² M φ(L) (φ''' by central differences of φ'').
+    #[test]
+    fn clamped_mass_shapes_satisfy_the_tip_conditions() {
+        let (l, rho) = (1.5, 2.0);
+        for (mu, j) in [(0.5, 0.0), (1.0, 0.02), (0.0, 0.1), (3.0, 0.3)] {
+            for &bl in &clamped_mass_roots(4, mu, j) {
+                let m = ClampedMassMode::new(bl, l, mu, j);
+                let b4 = m.beta.powi(4);
+                let (v0, s0, _) = m.eval(0.0);
+                assert!(v0.abs() < 1e-12 && s0.abs() < 1e-11, "root: {v0} {s0}");
+                let (v, s, c) = m.eval(l);
+                assert!((v - 1.0).abs() < 1e-12);
+                // ω²/EI = β⁴/ρ; M = μρL, J = jρL³.
+                let moment = c - j * rho * l.powi(3) * b4 / rho * s;
+                assert!(
+                    moment.abs() < 1e-9 * b4.sqrt(),
+                    "μ {mu} j {j} βL {bl}: moment {moment}"
+                );
+                let h = 1e-5 * l;
+                let third = (m.eval(l + h).2 - m.eval(l - h).2) / (2.0 * h);
+                let shear = third + mu * rho * l * b4 / rho * v;
+                assert!(
+                    shear.abs() < 1e-5 * m.beta.powi(3),
+                    "μ {mu} j {j} βL {bl}: shear {shear}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn roots_match_published_values() {

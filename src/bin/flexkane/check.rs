@@ -193,9 +193,16 @@ fn to_text(r: &LoadedRobot) -> String {
             .iter()
             .map(|w| format!("{:.4}", hz(*w)))
             .collect();
+        let family = match beam.mode_shape {
+            flexkane::model::ModeShape::ClampedFree => "clamped-free".to_string(),
+            flexkane::model::ModeShape::ClampedMass => format!(
+                "clamped-mass (tip {} kg, {} / {} kg·m²)",
+                modes.tip.mass, modes.tip.inertia[0], modes.tip.inertia[1]
+            ),
+        };
         let _ = writeln!(
             s,
-            "  {:<20} L {} m, EI y {} z {} N·m², modes y {} z {}, {} kg/m, stiffening {}\n  {:<20} clamped-free frequencies [Hz]: {}",
+            "  {:<20} L {} m, EI y {} z {} N·m², modes y {} z {}, {} kg/m, stiffening {}\n  {:<20} {family} frequencies [Hz]: {}",
             b.name,
             beam.length,
             beam.flexural_rigidity_y,
@@ -288,6 +295,7 @@ fn to_json(r: &LoadedRobot) -> Value {
                 "modes_y": beam.modes_y,
                 "modes_z": beam.modes_z,
                 "mode_shape": beam.mode_shape,
+                "tip_load": { "mass": modes.tip.mass, "inertia_y_modes": modes.tip.inertia[0], "inertia_z_modes": modes.tip.inertia[1] },
                 "damping_ratio": beam.damping_ratio,
                 "geometric_stiffening": beam.geometric_stiffening,
                 "axis": [modes.axis.x, modes.axis.y, modes.axis.z],
