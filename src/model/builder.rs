@@ -489,7 +489,8 @@ fn outboard_tip_loads(specs: &[BodySpec]) -> Vec<super::TipLoad> {
             let base = if parent == i + 1 {
                 Some(Isometry3::identity())
             } else if parent >= 1 {
-                pose[parent - 1]
+                // (an invalid parent index is reported by `build`, not here)
+                pose.get(parent - 1).copied().flatten()
             } else {
                 None
             };
@@ -518,4 +519,43 @@ fn outboard_tip_loads(specs: &[BodySpec]) -> Vec<super::TipLoad> {
         };
     }
     loads
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Joint, ModeShape};
+
+    /// A body whose parent index is not an earlier body is an error, also when a clamped-mass
+    /// link would look for its outboard bodies through it (no out-of-range lookup).
+    #[test]
+    fn bad_parent_is_an_error_not_a_panic() {
+        let mut b = ModelBuilder::new("bad");
+        b.root("base", RigidInertia::zero());
+        let beam = Beam {
+            mode_shape: ModeShape::ClampedMass,
+            ..Beam::along_x(1.0, 10.0, 1.0, 1, 0)
+        };
+        let rod = RigidInertia {
+            mass: 1.0,
+            com: Vector3::new(0.5, 0.0, 0.0),
+            inertia_com: nalgebra::Matrix3::from_diagonal(&Vector3::new(1e-3, 0.1, 0.1)),
+        };
+        b.add_body(
+            BodySpec::new(
+                "link",
+                0,
+                Joint::revolute("j1", Isometry3::identity(), Vector3::z()),
+                rod,
+            )
+            .with_beam(beam),
+        );
+        b.add_body(BodySpec::new(
+            "orphan",
+            7,
+            Joint::revolute("j2", Isometry3::identity(), Vector3::z()),
+            rod,
+        ));
+        assert!(matches!(b.build(), Err(ModelError::BadParent { .. })));
+    }
 }
