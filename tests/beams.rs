@@ -18,6 +18,17 @@ use flexkane::kane::{self, Data, Motors};
 use flexkane::model::*;
 use nalgebra::{DMatrix, DVector, Vector3};
 
+/// How the beam's kinematics and geometric stiffness are modelled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kin {
+    /// The paper's linear kinematics, no geometric stiffness.
+    Linear,
+    /// Linear kinematics with the geometric-stiffening add-on term.
+    AddOn,
+    /// Second-order (foreshortening) kinematics: the default.
+    SecondOrder,
+}
+
 /// A cantilever along x on a revolute joint about `axis` at the origin.
 fn cantilever(
     l: f64,
@@ -25,13 +36,18 @@ fn cantilever(
     rho: f64,
     my: usize,
     mz: usize,
-    stiffening: bool,
+    kin: Kin,
     axis: Vector3<f64>,
 ) -> ModelBuilder {
     let mut b = ModelBuilder::new("cantilever");
     b.root("base", RigidInertia::zero());
     let mut beam = Beam::along_x(l, ei, rho, my, mz);
-    beam.geometric_stiffening = stiffening;
+    beam.geometric_stiffening = kin == Kin::AddOn;
+    beam.kinematics = if kin == Kin::SecondOrder {
+        BeamKinematics::SecondOrder
+    } else {
+        BeamKinematics::Linear
+    };
     let m = rho * l;
     let inertia = RigidInertia {
         mass: m,
@@ -57,7 +73,7 @@ fn cantilever(
 #[test]
 fn locked_cantilever_frequencies_match_euler_bernoulli() {
     let (l, ei, rho) = (2.0, 50.0, 0.8);
-    let mut b = cantilever(l, ei, rho, 5, 5, false, Vector3::z());
+    let mut b = cantilever(l, ei, rho, 5, 5, Kin::SecondOrder, Vector3::z());
     b.gravity(Vector3::zeros());
     let model = b.build().unwrap();
     let mut data = Data::new(&model);
@@ -107,7 +123,7 @@ fn static_tip(model: &Model) -> f64 {
 fn static_tip_deflection_under_own_weight_and_tip_load() {
     let (l, ei, rho, g) = (1.5, 200.0, 2.0, 9.81);
     // Own weight: q = ρg, δ = qL⁴/(8EI), downwards.
-    let model = cantilever(l, ei, rho, 0, 4, false, Vector3::z())
+    let model = cantilever(l, ei, rho, 0, 4, Kin::Linear, Vector3::z())
         .build()
         .unwrap();
     let tip = static_tip(&model);
@@ -118,7 +134,7 @@ fn static_tip_deflection_under_own_weight_and_tip_load() {
     );
     // Tip load: a point mass P/g on a fixed joint at the tip of a (nearly) massless beam.
     let p = 3.0;
-    let mut b = cantilever(l, ei, 1e-6, 0, 4, false, Vector3::z());
+    let mut b = cantilever(l, ei, 1e-6, 0, 4, Kin::Linear, Vector3::z());
     let mass = RigidInertia {
         mass: p / g,
         com: Vector3::zeros(),
@@ -175,30 +191,34 @@ fn rotating_frequency(model: &Model, omega: f64, direction: char) -> f64 {
 
 #[test]
 fn geometric_stiffening_matches_published_rotating_beam_frequencies() {
-    // Non-dimensional beam: L = ρ = EI = 1, so Ω̄ = Ω and ω̄ = ω.
-    let mut b = cantilever(1.0, 1.0, 1.0, 5, 5, true, Vector3::z());
-    b.gravity(Vector3::zeros());
-    let model = b.build().unwrap();
-    for (omega, published) in [(1.0, 3.6817), (2.0, 4.1373), (3.0, 4.7973), (4.0, 5.5850)] {
-        let flap = rotating_frequency(&model, omega, 'z');
-        let lag = rotating_frequency(&model, omega, 'y');
-        let lag_exact = (published * published - omega * omega).sqrt();
-        assert!(
-            (flap - published).abs() / published < 1e-3,
-            "Ω̄={omega}: flap {flap} vs {published}"
-        );
-        assert!(
-            (lag - lag_exact).abs() / lag_exact < 1e-3,
-            "Ω̄={omega}: lag {lag} vs {lag_exact}"
-        );
+    // Non-dimensional beam: L = ρ = EI = 1, so Ω̄ = Ω and ω̄ = ω. Both the second-order
+    // kinematics (the stiffness comes out of the foreshortening) and the linear kinematics with
+    // the add-on term must give the published values.
+    for kin in [Kin::SecondOrder, Kin::AddOn] {
+        let mut b = cantilever(1.0, 1.0, 1.0, 5, 5, kin, Vector3::z());
+        b.gravity(Vector3::zeros());
+        let model = b.build().unwrap();
+        for (omega, published) in [(1.0, 3.6817), (2.0, 4.1373), (3.0, 4.7973), (4.0, 5.5850)] {
+            let flap = rotating_frequency(&model, omega, 'z');
+            let lag = rotating_frequency(&model, omega, 'y');
+            let lag_exact = (published * published - omega * omega).sqrt();
+            assert!(
+                (flap - published).abs() / published < 1e-3,
+                "{kin:?} Ω̄={omega}: flap {flap} vs {published}"
+            );
+            assert!(
+                (lag - lag_exact).abs() / lag_exact < 1e-3,
+                "{kin:?} Ω̄={omega}: lag {lag} vs {lag_exact}"
+            );
+        }
     }
 }
 
 /// Spin-up of Kane, Ryan & Banerjee (1987): θ̇ = (Ωs/T)[t − (T/2π) sin(2πt/T)] for t < T, then
 /// Ωs. Returns the peak |tip deflection| in the rotating frame over [0, t_end].
-pub fn spin_up(stiffening: bool, omega_s: f64, t_end: f64) -> f64 {
+pub fn spin_up(kin: Kin, omega_s: f64, t_end: f64) -> f64 {
     let (l, ei, rho, t_up) = (10.0, 1.4e4, 1.2, 15.0);
-    let mut b = cantilever(l, ei, rho, 3, 0, stiffening, Vector3::z());
+    let mut b = cantilever(l, ei, rho, 3, 0, kin, Vector3::z());
     b.gravity(Vector3::zeros());
     let model = b.build().unwrap();
     let two_pi = 2.0 * std::f64::consts::PI;
@@ -260,12 +280,13 @@ pub fn spin_up(stiffening: bool, omega_s: f64, t_end: f64) -> f64 {
 #[test]
 fn spin_up_diverges_without_stiffening_and_stays_bounded_with_it() {
     // Below the first frequency (Ωs = 2 < 3.8 rad/s) both models stay bounded and agree roughly.
-    let lin2 = spin_up(false, 2.0, 20.0);
-    let stiff2 = spin_up(true, 2.0, 20.0);
+    let lin2 = spin_up(Kin::Linear, 2.0, 20.0);
+    let stiff2 = spin_up(Kin::SecondOrder, 2.0, 20.0);
     assert!(lin2 < 1.0 && stiff2 < 1.0, "Ωs = 2: {lin2} {stiff2}");
     // Above it (Ωs = 6): the linear model's tip deflection grows past the beam length.
-    let lin6 = spin_up(false, 6.0, 25.0);
-    let stiff6 = spin_up(true, 6.0, 25.0);
+    let lin6 = spin_up(Kin::Linear, 6.0, 25.0);
+    let stiff6 = spin_up(Kin::SecondOrder, 6.0, 25.0);
+    let addon6 = spin_up(Kin::AddOn, 6.0, 25.0);
     assert!(
         lin6 > 10.0,
         "linear model at Ωs = 6 should diverge, peak {lin6}"
@@ -276,7 +297,13 @@ fn spin_up_diverges_without_stiffening_and_stays_bounded_with_it() {
         stiff6 < 1.0,
         "stiffened model at Ωs = 6 should stay bounded, peak {stiff6}"
     );
-    println!("peak |tip| [m]: Ωs=2 linear {lin2:.4} stiffened {stiff2:.4}; Ωs=6 linear {lin6:.3e} stiffened {stiff6:.4}");
+    // The second-order kinematics and the linear add-on agree (the add-on is the first-order
+    // geometric stiffness of the same centrifugal load).
+    assert!(
+        (stiff6 - addon6).abs() < 0.01 * addon6,
+        "Ωs = 6: second-order {stiff6} vs add-on {addon6}"
+    );
+    println!("peak |tip| [m]: Ωs=2 linear {lin2:.4} second-order {stiff2:.4}; Ωs=6 linear {lin6:.3e} second-order {stiff6:.4} add-on {addon6:.4}");
 }
 
 #[test]

@@ -2,6 +2,9 @@
 //! - with no damping, no torque and no geometric stiffening (the paper's model), total energy
 //!   (kinetic + gravity + bending + joint springs) is conserved over 10 s of the fall to the
 //!   integration tolerance (Radau IIA, rtol 1e-7: relative drift below 1e-6);
+//! - the same with flexkane's defaults (`paper_flex_defaults.yaml`: second-order kinematics, whose
+//!   geometric stiffening has a potential, and clamped-mass modes): conserved over 10 s, and the
+//!   drift shrinks with the tolerance (it is the integrator's, not the model's);
 //! - with damping (spring-parallel joint dampers, URDF joint damping, modal damping) total
 //!   energy never increases (checked at every 5 ms sample, up to the integration tolerance).
 use std::path::Path;
@@ -11,9 +14,13 @@ use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};
 use nalgebra::DVector;
 
 fn paper() -> flexkane::Model {
+    paper_with("paper_flex.yaml")
+}
+
+fn paper_with(flex: &str) -> flexkane::Model {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let opts = flexkane::io::LoadOptions {
-        flexibility: Some(root.join("robots/paper/paper_flex.yaml")),
+        flexibility: Some(root.join("robots/paper").join(flex)),
         ..Default::default()
     };
     flexkane::io::load_robot(&root.join("robots/paper/paper.urdf"), &opts)
@@ -55,6 +62,23 @@ fn undamped_fall_conserves_energy_over_10_s() {
         e[0]
     );
     assert!(drift < 1e-6, "{drift}");
+}
+
+#[test]
+fn undamped_fall_with_second_order_kinematics_conserves_energy_over_10_s() {
+    let model = paper_with("paper_flex_defaults.yaml");
+    assert!(model
+        .flexible_bodies()
+        .all(|(_, b)| b.modes.as_ref().unwrap().is_second_order()));
+    let mut drifts = Vec::new();
+    for rtol in [1e-6, 1e-8] {
+        let e = energies(&model, 10.0, rtol);
+        let drift = e.iter().map(|x| (x - e[0]).abs()).fold(0.0, f64::max) / e[0].abs();
+        println!("second-order kinematics, rtol {rtol:e}: relative energy drift over 10 s {drift:.3e}");
+        drifts.push(drift);
+    }
+    assert!(drifts[1] < 1e-7, "{drifts:?}");
+    assert!(drifts[1] < drifts[0] / 10.0, "drift does not fall with the tolerance: {drifts:?}");
 }
 
 #[test]

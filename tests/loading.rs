@@ -13,7 +13,7 @@ use approx::assert_relative_eq;
 use flexkane::io::{
     dh::dh_parameters, load_robot, resolve_mesh_path, LoadOptions, LoadedRobot, Severity,
 };
-use flexkane::model::{JointKind, Model};
+use flexkane::model::{BeamKinematics, JointKind, ModeShape, Model};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 fn repo() -> PathBuf {
@@ -183,6 +183,15 @@ fn yaml_gear_ratio_wins_over_the_transmission() {
     assert_eq!(r.model.dof(), 3);
 }
 
+/// First clamped-mass frequency of `two_link.urdf`'s upper link [rad/s] (L = 1 m, ρ = 2 kg/m,
+/// EI = 100 N·m², tip mass 1 kg, tip rotary inertia `j_tip`).
+fn two_link_first_frequency(j_tip: f64) -> f64 {
+    let bl = flexkane::model::modal::clamped_mass_roots(1, 0.5, j_tip / 2.0)[0];
+    // Below the clamped-free root, as a tip mass must make it.
+    assert!(bl > 1.0 && bl < 1.875_104_068_711_961, "{bl}");
+    bl * bl * (100.0f64 / 2.0).sqrt()
+}
+
 #[test]
 fn inline_and_yaml_forms_give_identical_models() {
     let inline = load(&data("two_link.urdf"), None);
@@ -207,19 +216,20 @@ fn inline_and_yaml_forms_give_identical_models() {
         (Some(1000.0), 100.0, 1e-4)
     );
     // Beam defaults: axis from the link origin to the elbow origin (1, 0, 0), L = 1 m,
-    // mass_per_length = 2 kg / 1 m, geometric stiffening on, clamped-free modes.
+    // mass_per_length = 2 kg / 1 m, second-order kinematics, clamped-mass modes built for the
+    // outboard link (1 kg) lumped at the tip.
     let beam = m.bodies[1].beam.as_ref().unwrap();
     assert_eq!((beam.length, beam.mass_per_length), (1.0, 2.0));
     assert_eq!((beam.modes_y, beam.modes_z), (2, 1));
-    assert!(beam.geometric_stiffening);
+    assert_eq!(beam.kinematics, BeamKinematics::SecondOrder);
+    assert_eq!(beam.mode_shape, ModeShape::ClampedMass);
     assert_relative_eq!(beam.rotation.matrix(), &Matrix3::identity(), epsilon = 0.0);
-    // First clamped-free frequency (1.875104)² √(EI/(ρL⁴)) [rad/s].
-    let w1 = 1.875_104_068_711_961f64.powi(2) * (100.0f64 / 2.0).sqrt();
-    assert_relative_eq!(
-        m.bodies[1].modes.as_ref().unwrap().frequencies[0],
-        w1,
-        max_relative = 1e-12
-    );
+    let modes = m.bodies[1].modes.as_ref().unwrap();
+    assert_eq!(modes.tip.mass, 1.0);
+    // First clamped-mass frequency (β₁L)² √(EI/(ρL⁴)) [rad/s], β₁L the first root for
+    // μ = M/(ρL) = 0.5 and the outboard link's rotary inertia about the tip.
+    let w1 = two_link_first_frequency(modes.tip.inertia[0]);
+    assert_relative_eq!(modes.frequencies[0], w1, max_relative = 1e-12);
 }
 
 #[test]
@@ -584,6 +594,11 @@ fn every_bundled_robot_loads_with_its_coordinates() {
             Some("paper/paper_flex.yaml"),
             paper.clone(),
         ),
+        (
+            "paper/paper.urdf",
+            Some("paper/paper_flex_defaults.yaml"),
+            paper.clone(),
+        ),
         ("paper/paper.urdf", None, paper_rigid.clone()),
         ("paper/paper_rigid.urdf", None, paper_rigid.clone()),
         (
@@ -685,9 +700,16 @@ fn check_json_has_the_documented_keys() {
     let f = &v["flexible_links"][0];
     assert_eq!(f["name"], "upper");
     let hz = f["frequencies_hz"][0].as_f64().unwrap();
+    assert_eq!(f["kinematics"], "second-order");
+    let j_tip = load(&data("two_link.urdf"), None).model.bodies[1]
+        .modes
+        .as_ref()
+        .unwrap()
+        .tip
+        .inertia[0];
     assert_relative_eq!(
         hz,
-        1.875_104_068_711_961f64.powi(2) * 50f64.sqrt() / (2.0 * std::f64::consts::PI),
+        two_link_first_frequency(j_tip) / (2.0 * std::f64::consts::PI),
         max_relative = 1e-12
     );
     assert_eq!(v["dh"]["standard"][0]["a"], 1.0);

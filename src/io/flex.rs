@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use serde_norway::Value;
 
 use super::diagnostic::{did_you_mean, Loc, Sink};
-use crate::model::ModeShape;
+use crate::model::{BeamKinematics, ModeShape};
 
 /// Keys accepted for a joint.
 pub const JOINT_KEYS: &[&str] = &["stiffness", "damping", "gear_ratio", "rotor_inertia"];
@@ -31,10 +31,17 @@ pub const LINK_KEYS: &[&str] = &[
     "bending_y",
     "damping_ratio",
     "geometric_stiffening",
+    "kinematics",
 ];
 
 /// Top-level keys of the YAML file.
-pub const TOP_KEYS: &[&str] = &["joints", "links", "gravity", "geometric_stiffening"];
+pub const TOP_KEYS: &[&str] = &[
+    "joints",
+    "links",
+    "gravity",
+    "geometric_stiffening",
+    "kinematics",
+];
 
 /// A value with the place it was written.
 #[derive(Clone, Debug, PartialEq)]
@@ -82,6 +89,7 @@ pub(crate) struct LinkFlex {
     pub bending_y: Option<Located<Vector3<f64>>>,
     pub damping_ratio: Option<Located<f64>>,
     pub geometric_stiffening: Option<Located<bool>>,
+    pub kinematics: Option<Located<BeamKinematics>>,
     /// A key was given with an invalid value (already reported): no follow-on diagnostics.
     pub invalid: bool,
 }
@@ -104,6 +112,7 @@ impl LinkFlex {
             bending_y: over.bending_y.or(self.bending_y),
             damping_ratio: over.damping_ratio.or(self.damping_ratio),
             geometric_stiffening: over.geometric_stiffening.or(self.geometric_stiffening),
+            kinematics: over.kinematics.or(self.kinematics),
             invalid: self.invalid || over.invalid,
         }
     }
@@ -137,6 +146,7 @@ pub(crate) struct FlexFile {
     pub links: Vec<(Located<String>, LinkFlex)>,
     pub gravity: Option<Located<Vector3<f64>>>,
     pub geometric_stiffening: Option<Located<bool>>,
+    pub kinematics: Option<Located<BeamKinematics>>,
 }
 
 /// A raw value: an XML attribute string or a YAML node.
@@ -331,6 +341,32 @@ fn mode_shape(raw: Raw, loc: &Loc, sink: &mut Sink) -> Option<Located<ModeShape>
     }
 }
 
+/// Parse a beam kinematics name (`second-order`, `linear`).
+pub(crate) fn kinematics(raw: Raw, loc: &Loc, sink: &mut Sink) -> Option<Located<BeamKinematics>> {
+    let s = match raw {
+        Raw::Attr(s) => Some(s.trim()),
+        Raw::Yaml(Value::String(s)) => Some(s.as_str()),
+        Raw::Yaml(_) => None,
+    };
+    match s.and_then(BeamKinematics::parse) {
+        Some(value) => Some(Located {
+            value,
+            loc: loc.clone(),
+        }),
+        None => {
+            sink.error(
+                loc,
+                format!(
+                    "unknown beam kinematics {}: expected one of {}",
+                    raw.describe(),
+                    BeamKinematics::NAMES.join(", ")
+                ),
+            );
+            None
+        }
+    }
+}
+
 /// Set one joint key. `loc` is the key's place.
 pub(crate) fn set_joint_key(f: &mut JointFlex, key: &str, raw: Raw, loc: &Loc, sink: &mut Sink) {
     match key {
@@ -386,6 +422,17 @@ fn set_link_key_inner(
         "flexural_rigidity" | "modes" => {
             let is_ei = key == "flexural_rigidity";
             if let Raw::Yaml(Value::Mapping(m)) = raw {
+                if !is_ei {
+                    // A per-direction map lists the directions wanted: an omitted one has 0 modes.
+                    let zero = |d: &str| {
+                        Some(Located {
+                            value: 0,
+                            loc: sub(d),
+                        })
+                    };
+                    f.modes_y = zero("y");
+                    f.modes_z = zero("z");
+                }
                 for (k, v) in m {
                     let name = k.as_str().unwrap_or("");
                     let l = sub(name);
@@ -427,6 +474,7 @@ fn set_link_key_inner(
         "bending_y" => f.bending_y = vector(raw, loc, true, sink),
         "origin" => f.origin = vector(raw, loc, false, sink),
         "geometric_stiffening" => f.geometric_stiffening = boolean(raw, loc, sink),
+        "kinematics" => f.kinematics = kinematics(raw, loc, sink),
         _ => sink.error(
             loc,
             format!(
@@ -560,6 +608,7 @@ pub(crate) fn parse_yaml(text: &str, file: &Path, sink: &mut Sink) -> FlexFile {
                 });
             }
             "geometric_stiffening" => out.geometric_stiffening = boolean(Raw::Yaml(v), &loc, sink),
+            "kinematics" => out.kinematics = kinematics(Raw::Yaml(v), &loc, sink),
             _ => sink.error(
                 &loc,
                 format!(

@@ -11,7 +11,7 @@ use super::flex::{self, FlexFile, JointFlex, LinkFlex, Located};
 use super::urdf::{self, XJoint, XKind, XRobot};
 use super::{mesh, LoadedRobot};
 use crate::model::{
-    Beam, BodySpec, Drive, Joint, JointKind, ModeShape, ModelBuilder, RigidInertia,
+    Beam, BeamKinematics, BodySpec, Drive, Joint, JointKind, ModeShape, ModelBuilder, RigidInertia,
 };
 
 pub(crate) fn load_from_str(
@@ -389,6 +389,10 @@ fn build(
         .and_then(|f| f.geometric_stiffening.as_ref())
         .or(xr.geometric_stiffening.as_ref())
         .is_none_or(|b| b.value);
+    let global_kinematics = ff
+        .and_then(|f| f.kinematics.as_ref())
+        .or(xr.kinematics.as_ref())
+        .map_or(BeamKinematics::SecondOrder, |k| k.value);
     let gravity = ff
         .and_then(|f| f.gravity.as_ref())
         .or(xr.gravity.as_ref())
@@ -485,7 +489,7 @@ fn build(
                     lf,
                     link_flex_loc[li].as_ref(),
                     &children_of,
-                    global_stiffening,
+                    (global_stiffening, global_kinematics),
                     sink,
                     &xr.links[li].inertia,
                 );
@@ -593,7 +597,7 @@ fn build(
                     lf,
                     link_flex_loc[b.link].as_ref(),
                     &children_of,
-                    global_stiffening,
+                    (global_stiffening, global_kinematics),
                     sink,
                     &xr.links[b.link].inertia,
                 );
@@ -723,7 +727,7 @@ fn beam_for(
     lf: &LinkFlex,
     entry: Option<&Loc>,
     children_of: &[Vec<usize>],
-    global_stiffening: bool,
+    (global_stiffening, global_kinematics): (bool, BeamKinematics),
     sink: &mut Sink,
     inertia: &RigidInertia,
 ) -> Option<Beam> {
@@ -835,13 +839,35 @@ fn beam_for(
             return None;
         }
     };
-    if !ok {
-        return None;
-    }
     let clamped_mass = lf
         .mode_shape
         .as_ref()
-        .is_some_and(|m| m.value == ModeShape::ClampedMass);
+        .is_none_or(|m| m.value == ModeShape::ClampedMass);
+    let kinematics = lf
+        .kinematics
+        .as_ref()
+        .map_or(global_kinematics, |k| k.value);
+    if kinematics == BeamKinematics::SecondOrder {
+        if let Some(g) = &lf.geometric_stiffening {
+            sink.warn(
+                &g.loc,
+                "has no effect with second-order kinematics (the geometric stiffness is part of the kinematics): set kinematics: linear to use the add-on term",
+            );
+        }
+        for (dir, n, mloc) in [("y", modes_y, &lf.modes_y), ("z", modes_z, &lf.modes_z)] {
+            if n > MAX_SECOND_ORDER_MODES {
+                let loc = mloc.as_ref().map_or(&entry, |m| &m.loc);
+                sink.error(
+                    loc,
+                    format!("{n} modes in {dir} with second-order kinematics: at most {MAX_SECOND_ORDER_MODES} per direction (its quartic modal integrals grow as n⁴); use fewer modes or kinematics: linear"),
+                );
+                ok = false;
+            }
+        }
+    }
+    if !ok {
+        return None;
+    }
     for given in [&lf.tip_mass, &lf.tip_inertia].into_iter().flatten() {
         if !clamped_mass {
             sink.warn(
@@ -859,10 +885,7 @@ fn beam_for(
         mass_per_length,
         modes_y,
         modes_z,
-        mode_shape: lf
-            .mode_shape
-            .as_ref()
-            .map_or(ModeShape::ClampedFree, |m| m.value),
+        mode_shape: lf.mode_shape.as_ref().map_or(ModeShape::default(), |m| m.value),
         tip_mass: lf.tip_mass.as_ref().map(|m| m.value),
         tip_inertia: lf.tip_inertia.as_ref().map(|m| m.value),
         damping_ratio: lf.damping_ratio.as_ref().map_or(0.0, |d| d.value),
@@ -870,5 +893,9 @@ fn beam_for(
             .geometric_stiffening
             .as_ref()
             .map_or(global_stiffening, |g| g.value),
+        kinematics,
     })
 }
+
+/// Most modes per bending direction with second-order kinematics.
+pub const MAX_SECOND_ORDER_MODES: usize = 16;

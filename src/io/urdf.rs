@@ -72,6 +72,8 @@ pub(crate) struct XRobot {
     /// Robot-level `<flexibility gravity=".." geometric_stiffening=".."/>`.
     pub gravity: Option<Located<Vector3<f64>>>,
     pub geometric_stiffening: Option<Located<bool>>,
+    /// Robot-level `<flexibility kinematics=".."/>`.
+    pub kinematics: Option<Located<crate::model::BeamKinematics>>,
 }
 
 struct Reader<'a, 'input> {
@@ -843,11 +845,14 @@ pub(crate) fn read(text: &str, file: &Path, sink: &mut Sink) -> Option<XRobot> {
                             "false" | "0" => out.geometric_stiffening = Some(Located { value: false, loc: kl }),
                             v => r.sink.error(&kl, format!("expected true or false, got \"{v}\"")),
                         },
+                        "kinematics" => {
+                            out.kinematics = super::flex::kinematics(super::flex::Raw::Attr(a.value()), &kl, r.sink)
+                        }
                         k => r.sink.error(
                             &kl,
                             format!(
-                                "unknown robot flexibility key \"{k}\"{}; expected gravity or geometric_stiffening",
-                                did_you_mean(k, ["gravity", "geometric_stiffening"])
+                                "unknown robot flexibility key \"{k}\"{}; expected gravity, geometric_stiffening or kinematics",
+                                did_you_mean(k, ["gravity", "geometric_stiffening", "kinematics"])
                             ),
                         ),
                     }

@@ -16,10 +16,10 @@
 //! Cost per body: `O(6·k² + 6·k·n_i)` for `k` supporting coordinates and `n_i` own modes, instead
 //! of one full recursive pass per coordinate.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 use super::data::Data;
-use super::so3::{self, skew};
+use super::so3::skew;
 use crate::model::{JointKind, Model};
 
 /// Partial velocities of every body (after the position pass). Rows 0–2: linear velocity of the
@@ -47,8 +47,9 @@ pub(crate) fn jacobians(model: &Model, data: &mut Data) {
             set(cj, j, &v, &w);
         }
         let (ps, pn) = model.bodies[parent].mode_coords;
-        for (k, (dk, rk)) in body.attachment.iter().enumerate().take(pn) {
+        for (k, (_, rk)) in body.attachment.iter().enumerate().take(pn) {
             let wr = jl * rk;
+            let dk = data.att[i][k];
             set(cj, ps + k, &(rt * (dk + wr.cross(&slide))), &(rt * wr));
         }
         if let Some(jc) = body.joint_coord {
@@ -76,43 +77,14 @@ fn set(m: &mut nalgebra::DMatrix<f64>, j: usize, v: &Vector3<f64>, w: &Vector3<f
 /// Assemble `data.mass` from the Jacobians (rotor inertias not included).
 pub(crate) fn assemble(model: &Model, data: &mut Data) {
     data.mass.as_mut_slice().fill(0.0);
-    let q = &data.q;
     for i in 1..model.bodies.len() {
         let body = &model.bodies[i];
         let (m, mc, io) = data.rigid[i];
         let (ms, mn) = body.mode_coords;
-        // Body generalized mass, 6×6 rigid part (deformed).
-        let mut s = mc;
-        let mut istar = io;
-        let modes = body.modes.as_ref().filter(|_| mn > 0);
-        if let Some(modes) = modes {
-            let mut pe = Matrix3::zeros();
-            let mut dm = Matrix3::zeros();
-            for k in 0..mn {
-                let e = q[ms + k];
-                s += modes.first_moment[k] * e;
-                pe += modes.p_tensor[k] * e;
-                let mut y = Vector3::zeros();
-                for j in 0..mn {
-                    let mjk = modes.mass[(j, k)];
-                    if mjk != 0.0 {
-                        y += modes.directions[j] * (mjk * q[ms + j]);
-                    }
-                }
-                data.ym[k][0] = y;
-                dm += y * (modes.directions[k] * e).transpose();
-            }
-            istar +=
-                Matrix3::identity() * (2.0 * pe.trace() + dm.trace()) - pe - pe.transpose() - dm;
-        }
+        // Body generalized mass, 6×6 rigid part (deformed): from the position pass.
+        let fs = data.flex[i].as_ref().filter(|_| mn > 0);
+        let (s, istar) = fs.map_or((mc, io), |f| (f.s, f.istar));
         let sx = skew(&s);
-        // hₖ = ∫ r*×ψₖ dm of the deformed body: depends on the mode only, not on the speed.
-        if let Some(modes) = modes {
-            for k in 0..mn {
-                let hk = so3::axial(&modes.p_tensor[k]) + data.ym[k][0].cross(&modes.directions[k]);
-                data.ym[k][1] = hk;
-            }
-        }
         let nn = data.mass.nrows();
         let mass = data.mass.as_mut_slice();
         let jac = data.jac[i].as_slice();
@@ -136,19 +108,19 @@ pub(crate) fn assemble(model: &Model, data: &mut Data) {
                 mass[jb + ja * nn] += x;
             }
             mass[ja + ja * nn] += va.dot(&p) + wa.dot(&h);
-            if let Some(modes) = modes {
+            if let Some(f) = fs {
                 for k in 0..mn {
-                    let x = va.dot(&modes.first_moment[k]) + wa.dot(&data.ym[k][1]);
+                    // ∫ψ_k dm · v + ∫ρ_p×ψ_k dm · ω.
+                    let x = va.dot(&f.et[k]) + wa.dot(&f.hk[k]);
                     mass[ja + (ms + k) * nn] += x;
                     mass[ms + k + ja * nn] += x;
                 }
             }
         }
-        if let Some(modes) = modes {
+        if let Some(f) = fs {
             for k in 0..mn {
                 for j in 0..mn {
-                    let r = modes.mass[(j, k)] * modes.directions[j].dot(&modes.directions[k]);
-                    data.mass[(ms + j, ms + k)] += r;
+                    mass[ms + j + (ms + k) * nn] += f.r[(j, k)];
                 }
             }
         }

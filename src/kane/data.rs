@@ -3,6 +3,7 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
+use super::beam::FlexState;
 use crate::model::Model;
 
 /// Per-body quantities of the last kinematics pass. Frames: "parent" is the parent body frame,
@@ -77,24 +78,22 @@ pub struct Data {
     /// Scratch vectors (zeros / unit vectors).
     pub(crate) zero: DVector<f64>,
     pub(crate) unit: DVector<f64>,
-    /// Scratch per-mode vectors `Σ_j m_jk x_j d_j` (three of them: of e, ė, ë).
-    pub(crate) ym: Vec<[Vector3<f64>; 3]>,
     /// Per body: mass \[kg\], first moment m·c [kg·m], inertia about the origin [kg·m²].
     pub(crate) rigid: Vec<(f64, Vector3<f64>, Matrix3<f64>)>,
-    /// Per body with a flexible parent: ∫_0^{x_a} φ_j' φ_k' dx of the parent's modes.
+    /// Per body with a flexible parent: `H(x_a) = ∫_0^{x_a} φ_j' φ_k' dx` of the parent's modes.
     pub(crate) geo_attach: Vec<Option<DMatrix<f64>>>,
+    /// Per flexible body: its configuration-dependent modal sums (position pass).
+    pub(crate) flex: Vec<Option<FlexState>>,
+    /// Per body: partial velocity of its joint origin with respect to each parent mode, parent
+    /// frame (the `attachment` displacement, with the foreshortening's `−a (H(x_a) e)_k` for a
+    /// second-order parent).
+    pub(crate) att: Vec<Vec<Vector3<f64>>>,
 }
 
 impl Data {
     /// Allocate the workspace for `model`.
     pub fn new(model: &Model) -> Data {
         let n = model.dof();
-        let max_modes = model
-            .bodies
-            .iter()
-            .map(|b| b.mode_coords.1)
-            .max()
-            .unwrap_or(0);
         let rigid = model
             .bodies
             .iter()
@@ -115,7 +114,24 @@ impl Data {
                 Some(modes.geo_unit_to(b.attachment_x))
             })
             .collect();
+        let flex = model
+            .bodies
+            .iter()
+            .map(|b| {
+                b.modes
+                    .as_ref()
+                    .filter(|_| b.mode_coords.1 > 0)
+                    .map(|m| FlexState::new(m.len()))
+            })
+            .collect();
+        let att = model
+            .bodies
+            .iter()
+            .map(|b| b.attachment.iter().map(|(d, _)| *d).collect())
+            .collect();
         Data {
+            flex,
+            att,
             bodies: vec![
                 BodyKinematics {
                     rot: Matrix3::identity(),
@@ -142,7 +158,6 @@ impl Data {
             prescribed: vec![false; n],
             zero: DVector::zeros(n),
             unit: DVector::zeros(n),
-            ym: vec![[Vector3::zeros(); 3]; max_modes],
             rigid,
             geo_attach,
         }

@@ -23,9 +23,10 @@ pub struct Energy {
     pub total: f64,
 }
 
-/// Energies of the state (q, v). The geometric stiffness has no potential here (it is the
-/// motion-induced stiffness of the current axial load), so with it on, `total` is not an
-/// invariant; with it off and no damping or torque, it is.
+/// Energies of the state (q, v). With second-order beam kinematics (the default) the geometric
+/// stiffness is part of the kinematics and `total` is an invariant of an undamped, unforced
+/// motion. With `kinematics: linear` and the `geometric_stiffening` add-on, that add-on has no
+/// potential and `total` is not an invariant; with it off, it is.
 pub fn energy(model: &Model, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>) -> Energy {
     rnea::positions(model, data, q);
     let zero = std::mem::take(&mut data.zero);
@@ -45,11 +46,13 @@ pub fn energy(model: &Model, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>
     let mut bending = 0.0;
     let mut springs = 0.0;
     for (i, b) in model.bodies.iter().enumerate() {
-        let mut first_moment = b.inertia.com * b.inertia.mass;
+        // First moment of the deformed body (foreshortening included), from the position pass.
+        let first_moment = data.flex[i]
+            .as_ref()
+            .map_or(b.inertia.com * b.inertia.mass, |f| f.s);
         let (ms, mn) = b.mode_coords;
         if let Some(modes) = b.modes.as_ref().filter(|_| mn > 0) {
             for k in 0..mn {
-                first_moment += modes.first_moment[k] * q[ms + k];
                 for j in 0..mn {
                     bending += 0.5 * q[ms + k] * modes.stiffness[(k, j)] * q[ms + j];
                 }
@@ -83,7 +86,8 @@ pub fn energy(model: &Model, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>
 pub struct TipDeflection {
     /// Body index.
     pub body: usize,
-    /// Displacement in the beam frame \[m\]: components along the beam's y and z (x is 0).
+    /// Displacement in the beam frame \[m\]: components along the beam's y and z, and along its
+    /// axis x the foreshortening of the second-order kinematics (0 with linear kinematics).
     pub displacement_beam: Vector3<f64>,
     /// Displacement in the body frame \[m\].
     pub displacement_body: Vector3<f64>,

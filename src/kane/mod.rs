@@ -4,6 +4,7 @@
 //! State: `q` (coordinates, [`crate::model::CoordinateLayout`] order) and `v = q̇` (the paper's
 //! generalized speeds, eqs. 7–9), both of length [`crate::Model::dof`].
 
+mod beam;
 mod composite;
 mod data;
 mod dynamics;

@@ -22,9 +22,10 @@ use nalgebra::{DVector, Matrix3, Vector3};
 
 use super::data::Data;
 use super::so3;
-use crate::model::{JointKind, Model};
+use crate::model::{BeamModes, JointKind, Model};
 
-/// Position pass: relative and world placements of every body for coordinates `q`.
+/// Position pass: relative and world placements of every body for coordinates `q`, and the
+/// configuration-dependent modal sums of every flexible body ([`super::beam`]).
 pub(crate) fn positions(model: &Model, data: &mut Data, q: &DVector<f64>) {
     data.q.copy_from(q);
     for i in 1..model.bodies.len() {
@@ -39,6 +40,27 @@ pub(crate) fn positions(model: &Model, data: &mut Data, q: &DVector<f64>) {
             let e = q[ps + k];
             d_a += dk * e;
             phi_a += rk * e;
+        }
+        // Foreshortening of the attachment point on a second-order parent: −½ a eᵀH(x_a)e, and
+        // the attachment's partial velocities d_k − a (H(x_a) e)_k.
+        match (second_order(model, parent), data.geo_attach[i].as_ref()) {
+            (Some(pm), Some(h)) => {
+                let mut u2 = 0.0;
+                for k in 0..pn {
+                    let mut he = 0.0;
+                    for l in pm.blocks[k].clone() {
+                        he += h[(k, l)] * q[ps + l];
+                    }
+                    data.att[i][k] = body.attachment[k].0 - pm.axis * he;
+                    u2 += he * q[ps + k];
+                }
+                d_a -= pm.axis * (0.5 * u2);
+            }
+            _ => {
+                for (k, (dk, _)) in body.attachment.iter().enumerate().take(pn) {
+                    data.att[i][k] = *dk;
+                }
+            }
         }
         let r_origin = joint.origin.rotation.to_rotation_matrix().into_inner();
         let (origin_rot, jl) = if pn > 0 {
@@ -65,7 +87,20 @@ pub(crate) fn positions(model: &Model, data: &mut Data, q: &DVector<f64>) {
         b.slide = slide;
         b.rot_world = prot * rot;
         b.pos_world = ppos + prot * b.pos;
+        let (ms, mn) = body.mode_coords;
+        if let (Some(modes), Some(fs)) = (body.modes.as_ref(), data.flex[i].as_mut()) {
+            fs.update(modes, &data.rigid[i], &q.as_slice()[ms..ms + mn]);
+        }
     }
+}
+
+/// The modal data of body `i` when it uses second-order kinematics.
+#[inline]
+pub(crate) fn second_order(model: &Model, i: usize) -> Option<&BeamModes> {
+    let b = &model.bodies[i];
+    b.modes
+        .as_ref()
+        .filter(|m| b.mode_coords.1 > 0 && m.is_second_order())
 }
 
 /// Rotation by `angle` about the unit axis `s`.
@@ -112,12 +147,23 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
         let mut ddd = Vector3::zeros();
         let mut phid = Vector3::zeros();
         let mut phidd = Vector3::zeros();
-        for (k, (dk, rk)) in body.attachment.iter().enumerate().take(pn) {
+        for (k, (_, rk)) in body.attachment.iter().enumerate().take(pn) {
             let (ev, ea) = (v[ps + k], a[ps + k]);
+            let dk = data.att[i][k];
             dd += dk * ev;
             ddd += dk * ea;
             phid += rk * ev;
             phidd += rk * ea;
+        }
+        if let (Some(pm), Some(h)) = (second_order(model, parent), data.geo_attach[i].as_ref()) {
+            // −a ėᵀH(x_a)ė: the attachment's foreshortening acceleration.
+            let mut q2 = 0.0;
+            for k in 0..pn {
+                for l in pm.blocks[k].clone() {
+                    q2 += v[ps + k] * h[(k, l)] * v[ps + l];
+                }
+            }
+            ddd -= pm.axis * q2;
         }
         let (wp, vp, alp, acp) = {
             let p = &data.bodies[parent];
@@ -165,56 +211,48 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
         let mut f = acc * m + alpha.cross(&mc) + omega.cross(&omega.cross(&mc));
         let mut t = mc.cross(&acc) + io * alpha + omega.cross(&(io * omega));
         let (ms, mn) = body.mode_coords;
-        if let Some(modes) = body.modes.as_ref().filter(|_| mn > 0) {
-            // Deformation moments: y_k = Σ_j m_jk x_j d_j for x = e, ė, ë.
+        if let (Some(modes), Some(fs)) = (
+            body.modes.as_ref().filter(|_| mn > 0),
+            data.flex[i].as_mut(),
+        ) {
+            let e = &data.q.as_slice()[ms..ms + mn];
+            let ed = &v.as_slice()[ms..ms + mn];
+            let edd = &a.as_slice()[ms..ms + mn];
+            let (gdd, tv) = fs.velocity_terms(modes, e, ed);
+            let mut sd = Vector3::zeros();
+            let mut sdd = -modes.axis * gdd;
+            let mut hdot_sum = 0.0;
+            let mut wdot = Matrix3::zeros();
+            let mut hdd = -tv;
+            let w2 = omega.norm_squared();
             for k in 0..mn {
-                let mut y = [Vector3::zeros(); 3];
+                let (ekd, ekdd) = (ed[k], edd[k]);
+                let et = fs.et[k];
+                sd += et * ekd;
+                sdd += et * ekdd;
+                hdot_sum += fs.trw[k] * ekd;
+                wdot += fs.w[k] * ekd;
+                hdd += fs.hk[k] * ekdd;
+                // Eq. 33, own modal inertia force: ∫ψ_k·a_p dm.
+                let dk = modes.directions[k];
+                let mut y1 = Vector3::zeros();
+                let mut rr = 0.0;
                 for j in 0..mn {
                     let mjk = modes.mass[(j, k)];
                     if mjk != 0.0 {
-                        let dj = modes.directions[j] * mjk;
-                        y[0] += dj * data_q(data, ms + j);
-                        y[1] += dj * v[ms + j];
-                        y[2] += dj * a[ms + j];
+                        y1 += modes.directions[j] * (mjk * ed[j]);
                     }
+                    rr += fs.r[(j, k)] * edd[j];
                 }
-                data.ym[k] = y;
+                let cor = y1.cross(&dk) + fs.coriolis_extra(modes, k, ed);
+                data.pass[ms + k] += et.dot(&acc) + fs.hk[k].dot(&alpha)
+                    + omega.dot(&(fs.w[k] * omega))
+                    - w2 * fs.trw[k]
+                    + 2.0 * omega.dot(&cor)
+                    + rr
+                    + fs.quart[k];
             }
-            let mut s = mc;
-            let mut sd = Vector3::zeros();
-            let mut sdd = Vector3::zeros();
-            let mut pe = Matrix3::zeros();
-            let mut dm = Matrix3::zeros();
-            let mut hdot_sum = 0.0;
-            let mut wdot = Matrix3::zeros();
-            let mut hdd = Vector3::zeros();
-            for k in 0..mn {
-                let (e, ed, edd) = (data_q(data, ms + k), v[ms + k], a[ms + k]);
-                let ek = modes.first_moment[k];
-                let pk = &modes.p_tensor[k];
-                let dk = modes.directions[k];
-                let y = data.ym[k];
-                s += ek * e;
-                sd += ek * ed;
-                sdd += ek * edd;
-                pe += pk * e;
-                dm += y[0] * (dk * e).transpose();
-                let h_k = pk.trace() + y[0].dot(&dk);
-                let w_k = pk.transpose() + dk * y[0].transpose();
-                let hh_k = so3::axial(pk) + y[0].cross(&dk);
-                hdot_sum += h_k * ed;
-                wdot += w_k * ed;
-                hdd += hh_k * edd;
-                // Eq. 33, own modal inertia force.
-                data.pass[ms + k] += ek.dot(&acc) + hh_k.dot(&alpha) + omega.dot(&(w_k * omega))
-                    - omega.norm_squared() * h_k
-                    + 2.0 * omega.dot(&y[1].cross(&dk))
-                    + y[2].dot(&dk);
-            }
-            let istar = io + Matrix3::identity() * (2.0 * pe.trace() + dm.trace())
-                - pe
-                - pe.transpose()
-                - dm;
+            let (s, istar) = (fs.s, fs.istar);
             f = acc * m
                 + alpha.cross(&s)
                 + omega.cross(&omega.cross(&s))
@@ -225,7 +263,10 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
                 + omega.cross(&(istar * omega))
                 + (omega * hdot_sum - wdot * omega) * 2.0
                 + hdd;
-            if opt.geometric && body.beam.as_ref().is_some_and(|b| b.geometric_stiffening) {
+            if opt.geometric
+                && !modes.is_second_order()
+                && body.beam.as_ref().is_some_and(|b| b.geometric_stiffening)
+            {
                 let x = modes.axis;
                 let o = modes.origin;
                 let a0 = acc + alpha.cross(&o) + omega.cross(&omega.cross(&o));
@@ -266,8 +307,9 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
             let tp = cb.rot * cb.torque;
             f += fp;
             t += tp + cb.pos.cross(&fp);
-            for (k, (dk, rk)) in cbody.attachment.iter().enumerate().take(mn) {
+            for (k, (_, rk)) in cbody.attachment.iter().enumerate().take(mn) {
                 let wr = cb.jl * rk;
+                let dk = data.att[c][k];
                 data.pass[ms + k] += (dk + wr.cross(&cb.slide)).dot(&fp) + wr.dot(&tp);
             }
         }

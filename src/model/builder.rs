@@ -428,7 +428,7 @@ impl Joint {
 
 impl Beam {
     /// A beam along the body frame's x axis from the body origin, clamped-free modes, no damping,
-    /// geometric stiffening on.
+    /// second-order kinematics.
     pub fn along_x(
         length: f64,
         ei: f64,
@@ -450,6 +450,7 @@ impl Beam {
             tip_inertia: None,
             damping_ratio: 0.0,
             geometric_stiffening: true,
+            kinematics: super::BeamKinematics::SecondOrder,
         }
     }
 

@@ -26,7 +26,7 @@ pub mod modal;
 
 pub use builder::{line_mass_inertia, BodySpec, ModelBuilder};
 pub use coordinates::{CoordKind, CoordinateLayout};
-pub use modal::{BeamModes, ModeFunction, ModeShape, TipLoad};
+pub use modal::{BeamKinematics, BeamModes, ModeFunction, ModeShape, TipLoad};
 
 use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
 use serde::Serialize;
@@ -242,8 +242,12 @@ pub struct Beam {
     /// Modal damping ratio ζ [-] applied to every mode (at each mode's own frequency, clamped-free
     /// or clamped-mass). Default 0.
     pub damping_ratio: f64,
-    /// Whether the motion-induced geometric stiffness of the axial inertial load is included.
+    /// Whether the motion-induced geometric stiffness of the axial inertial load is added as a
+    /// separate term. Used with `kinematics: linear` only: the second-order kinematics has the
+    /// geometric stiffness built in.
     pub geometric_stiffening: bool,
+    /// Beam kinematics: second-order (foreshortening, the default) or the paper's linear one.
+    pub kinematics: BeamKinematics,
 }
 
 impl Beam {

@@ -23,11 +23,12 @@ use super::Beam;
 #[serde(rename_all = "kebab-case")]
 pub enum ModeShape {
     /// Eigenfunctions of a clamped-free Euler–Bernoulli beam (cantilever).
-    #[default]
     ClampedFree,
     /// Eigenfunctions of a cantilever carrying a lumped tip load (mass M, rotary inertia J at
     /// x = L), as De Luca & Siciliano (1991) use: the beam's own frequencies with what it carries
-    /// are exact with one mode each (see [`TipLoad`]).
+    /// are exact with one mode each (see [`TipLoad`]). The default: a link that carries nothing
+    /// gets the clamped-free shapes from it (zero tip load).
+    #[default]
     ClampedMass,
 }
 
@@ -43,6 +44,53 @@ impl ModeShape {
 
     /// The accepted spellings, for error messages.
     pub const NAMES: &'static [&'static str] = &["clamped-free", "clamped-mass"];
+
+    /// The spelling of this value.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModeShape::ClampedFree => "clamped-free",
+            ModeShape::ClampedMass => "clamped-mass",
+        }
+    }
+}
+
+/// How the points of a flexible link move with its modal coordinates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BeamKinematics {
+    /// Inextensible Euler–Bernoulli beam to second order: besides the transverse deflection
+    /// `w(s) = Σ φ_k(s) d_k e_k`, the point at arc length `s` moves back along the neutral axis by
+    /// the foreshortening `u(s) = −½ ∫₀ˢ |w′|² dσ = −½ eᵀ H(s) e` (`H(s) = ∫₀ˢ φ′ φ′ᵀ dσ`, per
+    /// bending direction). Everything the link carries attaches at the foreshortened point. The
+    /// geometric (motion-induced) stiffness follows from this kinematics, with a potential: energy
+    /// is conserved with it.
+    #[default]
+    SecondOrder,
+    /// The paper's linear kinematics (eq. 6): points move transversely only. Geometric stiffening
+    /// is then an optional add-on term (`geometric_stiffening`) without a potential.
+    Linear,
+}
+
+impl BeamKinematics {
+    /// Parse the YAML / URDF spelling (`second-order`, `linear`).
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "second-order" => Some(BeamKinematics::SecondOrder),
+            "linear" => Some(BeamKinematics::Linear),
+            _ => None,
+        }
+    }
+
+    /// The accepted spellings, for error messages.
+    pub const NAMES: &'static [&'static str] = &["second-order", "linear"];
+
+    /// The spelling of this value.
+    pub fn name(self) -> &'static str {
+        match self {
+            BeamKinematics::SecondOrder => "second-order",
+            BeamKinematics::Linear => "linear",
+        }
+    }
 }
 
 /// The tip load a clamped-mass beam's shape functions are built for: mass `M` \[kg\] at x = L
@@ -417,6 +465,22 @@ pub struct BeamModes {
     pub frequencies: Vec<f64>,
     /// The tip load the clamped-mass shapes were built for (zero for clamped-free).
     pub tip: TipLoad,
+    /// How the beam's points move with `e` ([`BeamKinematics`]). The `fs_*` integrals below are
+    /// those of the second-order (foreshortening) kinematics; they are empty for `Linear`.
+    pub kinematics: BeamKinematics,
+    /// For each mode, the range of modes that bend in the same direction (the y modes, or the z
+    /// modes): `H_jk(x) = ∫₀ˣ φ_j′ φ_k′ dσ` is zero between different directions.
+    pub blocks: Vec<std::ops::Range<usize>>,
+    /// `G = ∫ρ H(x) dx` [kg/m], n × n: the foreshortening of the beam's first moment is
+    /// `−½ a eᵀ G e`.
+    pub fs_mass: DMatrix<f64>,
+    /// `G₁ = ∫ρ x H(x) dx` \[kg\], n × n.
+    pub fs_moment: DMatrix<f64>,
+    /// `T_{j,kl} = ∫ρ φ_j H_kl dx` [kg/m], flat at `(j·n + k)·n + l`.
+    pub fs_cubic: Vec<f64>,
+    /// `Q_{jl,km} = ∫ρ H_jl H_km dx` [kg/m], flat at `((j·n + l)·n + k)·n + m` (non-zero only
+    /// with j, l in one block and k, m in one block).
+    pub fs_quartic: Vec<f64>,
 }
 
 impl BeamModes {
@@ -493,6 +557,16 @@ impl BeamModes {
                 }
             }
         }
+        let ny = beam.modes_y.min(n);
+        let blocks: Vec<std::ops::Range<usize>> = (0..n)
+            .map(|k| if k < ny { 0..ny } else { ny..n })
+            .collect();
+        let second = beam.kinematics == BeamKinematics::SecondOrder && n > 0;
+        let fs = if second {
+            second_order_integrals(&shapes, &blocks, rho, l, panels)
+        } else {
+            (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0), Vec::new(), Vec::new())
+        };
         let mut damping = DMatrix::zeros(n, n);
         for k in 0..n {
             damping[(k, k)] = 2.0 * beam.damping_ratio * frequencies[k] * mass[(k, k)];
@@ -514,7 +588,57 @@ impl BeamModes {
             geo_quadratic,
             frequencies,
             tip,
+            kinematics: beam.kinematics,
+            blocks,
+            fs_mass: fs.0,
+            fs_moment: fs.1,
+            fs_cubic: fs.2,
+            fs_quartic: fs.3,
         }
+    }
+
+    /// True when the beam uses the second-order (foreshortening) kinematics.
+    pub fn is_second_order(&self) -> bool {
+        self.kinematics == BeamKinematics::SecondOrder && !self.is_empty()
+    }
+
+    /// Axial displacement of the neutral-axis point at arc length `x` \[m\] for modal coordinates
+    /// `e`: the foreshortening `u(x) = −½ ∫₀ˣ |w′|² dσ` of the second-order kinematics (zero for
+    /// linear kinematics). Along [`BeamModes::axis`].
+    pub fn foreshortening(&self, x: f64, e: &[f64]) -> f64 {
+        if !self.is_second_order() {
+            return 0.0;
+        }
+        let x = x.clamp(0.0, self.length);
+        if x <= 0.0 {
+            return 0.0;
+        }
+        if x >= self.length {
+            // H(L) = geo_unit: no quadrature at the tip.
+            let mut u2 = 0.0;
+            for (j, ej) in e.iter().enumerate() {
+                for k in self.blocks[j].clone() {
+                    u2 += ej * self.geo_unit[(j, k)] * e[k];
+                }
+            }
+            return -0.5 * u2;
+        }
+        let beta_max = self
+            .shapes
+            .iter()
+            .map(|s| s.beta())
+            .fold(1.0 / self.length, f64::max);
+        let panels = ((beta_max * x / 2.0).ceil() as usize).max(4);
+        let (xs, ws) = composite_rule(x, panels, 16);
+        let mut sum = 0.0;
+        for (&xi, &w) in xs.iter().zip(&ws) {
+            let mut slope = Vector3::zeros();
+            for (k, ek) in e.iter().enumerate() {
+                slope += self.directions[k] * (self.shapes[k].eval(xi).1 * ek);
+            }
+            sum += w * slope.norm_squared();
+        }
+        -0.5 * sum
     }
 
     /// Number of modes.
@@ -570,13 +694,15 @@ impl BeamModes {
         g
     }
 
-    /// Elastic displacement of the neutral axis at `x` \[m\] for modal coordinates `e`.
+    /// Elastic displacement of the neutral axis at `x` \[m\] for modal coordinates `e`, body frame:
+    /// the transverse deflection and, with second-order kinematics, the foreshortening along
+    /// the axis ([`BeamModes::foreshortening`]).
     pub fn displacement(&self, x: f64, e: &[f64]) -> Vector3<f64> {
         let mut d = Vector3::zeros();
         for (k, ek) in e.iter().enumerate() {
             d += self.directions[k] * (self.shapes[k].eval(x).0 * ek);
         }
-        d
+        d + self.axis * self.foreshortening(x, e)
     }
 
     /// Small rotation vector of the cross-section at `x` \[rad\] for modal coordinates `e`.
@@ -587,6 +713,84 @@ impl BeamModes {
         }
         r
     }
+}
+
+/// The second-order kinematics integrals of [`BeamModes`]: `(G, G₁, T, Q)` on the composite
+/// rule of `panels` 16-point panels over [0, L]. `H(x)` at every node is the integral over the
+/// whole panels before it plus a 16-point rule over the part of its own panel.
+fn second_order_integrals(
+    shapes: &[ModeFunction],
+    blocks: &[std::ops::Range<usize>],
+    rho: f64,
+    length: f64,
+    panels: usize,
+) -> (DMatrix<f64>, DMatrix<f64>, Vec<f64>, Vec<f64>) {
+    let n = shapes.len();
+    let (gx, gw) = gauss_legendre(16);
+    let h = length / panels as f64;
+    let mut g0 = DMatrix::zeros(n, n);
+    let mut g1 = DMatrix::zeros(n, n);
+    let mut t3 = vec![0.0; n * n * n];
+    let mut q4 = vec![0.0; n * n * n * n];
+    let mut hcum = DMatrix::<f64>::zeros(n, n);
+    let mut hx = DMatrix::<f64>::zeros(n, n);
+    let slopes = |x: f64, out: &mut Vec<f64>| {
+        out.clear();
+        out.extend(shapes.iter().map(|s| s.eval(x).1));
+    };
+    let mut sl = Vec::with_capacity(n);
+    let add_outer = |hm: &mut DMatrix<f64>, sl: &[f64], w: f64| {
+        for j in 0..n {
+            for k in blocks[j].clone() {
+                hm[(j, k)] += w * sl[j] * sl[k];
+            }
+        }
+    };
+    for p in 0..panels {
+        let a = p as f64 * h;
+        for (t, w) in gx.iter().zip(&gw) {
+            let x = a + 0.5 * h * (t + 1.0);
+            let wx = 0.5 * h * w;
+            // H(x) = H(a) + ∫_a^x φ′φ′ᵀ.
+            hx.copy_from(&hcum);
+            let half = 0.5 * (x - a);
+            for (ts, wsub) in gx.iter().zip(&gw) {
+                slopes(a + half * (ts + 1.0), &mut sl);
+                add_outer(&mut hx, &sl, half * wsub);
+            }
+            let phi: Vec<f64> = shapes.iter().map(|s| s.eval(x).0).collect();
+            let rw = rho * wx;
+            for j in 0..n {
+                for k in blocks[j].clone() {
+                    g0[(j, k)] += rw * hx[(j, k)];
+                    g1[(j, k)] += rw * x * hx[(j, k)];
+                }
+            }
+            for (j, pj) in phi.iter().enumerate() {
+                for k in 0..n {
+                    for l in blocks[k].clone() {
+                        t3[(j * n + k) * n + l] += rw * pj * hx[(k, l)];
+                    }
+                }
+            }
+            for j in 0..n {
+                for l in blocks[j].clone() {
+                    let hjl = rw * hx[(j, l)];
+                    for k in 0..n {
+                        for m in blocks[k].clone() {
+                            q4[((j * n + l) * n + k) * n + m] += hjl * hx[(k, m)];
+                        }
+                    }
+                }
+            }
+        }
+        // Whole panel into the running integral.
+        for (t, w) in gx.iter().zip(&gw) {
+            slopes(a + 0.5 * h * (t + 1.0), &mut sl);
+            add_outer(&mut hcum, &sl, 0.5 * h * w);
+        }
+    }
+    (g0, g1, t3, q4)
 }
 
 #[cfg(test)]

@@ -202,7 +202,7 @@ fn to_text(r: &LoadedRobot) -> String {
         };
         let _ = writeln!(
             s,
-            "  {:<20} L {} m, EI y {} z {} N·m², modes y {} z {}, {} kg/m, stiffening {}\n  {:<20} {family} frequencies [Hz]: {}",
+            "  {:<20} L {} m, EI y {} z {} N·m², modes y {} z {}, {} kg/m, kinematics {}\n  {:<20} {family} frequencies [Hz]: {}",
             b.name,
             beam.length,
             beam.flexural_rigidity_y,
@@ -210,7 +210,11 @@ fn to_text(r: &LoadedRobot) -> String {
             beam.modes_y,
             beam.modes_z,
             beam.mass_per_length,
-            if beam.geometric_stiffening { "on" } else { "off" },
+            match (beam.kinematics, beam.geometric_stiffening) {
+                (flexkane::model::BeamKinematics::SecondOrder, _) => "second-order",
+                (_, true) => "linear + stiffening term",
+                (_, false) => "linear",
+            },
             "",
             if f.is_empty() { "-".to_string() } else { f.join(", ") }
         );
@@ -298,6 +302,7 @@ fn to_json(r: &LoadedRobot) -> Value {
                 "tip_load": { "mass": modes.tip.mass, "inertia_y_modes": modes.tip.inertia[0], "inertia_z_modes": modes.tip.inertia[1] },
                 "damping_ratio": beam.damping_ratio,
                 "geometric_stiffening": beam.geometric_stiffening,
+                "kinematics": beam.kinematics,
                 "axis": [modes.axis.x, modes.axis.y, modes.axis.z],
                 "frequencies_hz": modes.frequencies.iter().map(|w| hz(*w)).collect::<Vec<_>>(),
             }))

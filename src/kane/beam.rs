@@ -1,0 +1,321 @@
+//! The configuration-dependent inertia of one flexible link: its first moment, deformed inertia
+//! tensor, modal partial velocities and modal mass at the current modal coordinates `e`,
+//! for the linear (paper, eq. 6) or the second-order (foreshortening) beam kinematics.
+//!
+//! With `r(x) = o + x a` the undeformed neutral-axis point (body frame), `d_k` the bending
+//! direction of mode `k` and `H(x) = ∫₀ˣ φ′ φ′ᵀ dσ` (per direction), a beam point moves by
+//!
+//! ```text
+//! δ(x, e) = Σ_k φ_k(x) d_k e_k − ½ a eᵀ H(x) e          (the last term only for second order)
+//! ψ_k(x, e) = ∂δ/∂e_k = φ_k d_k − a (H(x) e)_k          (modal partial velocity of the point)
+//! δ̈ = Σ_k ψ_k ë_k − a ėᵀ H(x) ė
+//! ```
+//!
+//! Everything below is exact for that displacement field (no term dropped), so the mass matrix
+//! is the Hessian of the kinetic energy and the Kane inertia forces of [`super::rnea`] derive from
+//! the same kinetic energy: energy is conserved, and the geometric stiffness (gravity, centrifugal
+//! and the accelerations' axial load, and the load of the bodies the link carries) comes out of the
+//! kinematics. The integrals over the beam are precomputed in [`BeamModes`]:
+//! `G = ∫ρH`, `G₁ = ∫ρxH`, `T_{j,kl} = ∫ρ φ_j H_kl`, `Q_{jl,km} = ∫ρ H_jl H_km`; with them
+//! (`u₂ = eᵀHe`, `A_jk = ∫ρ φ_j (He)_k`, `τ_j = ∫ρ φ_j u₂`, `c_k = ∫ρ (He)_k u₂`):
+//!
+//! ```text
+//! S(e)   = m c + Σ E_k e_k − ½ a eᵀGe                                (first moment ∫ρ_p dm)
+//! Ẽ_k    = ∂S/∂e_k = E_k − a (Ge)_k                                  (∫ψ_k dm)
+//! h_k    = ∫ρ_p×ψ_k = axial(P_k) + y_k×d_k − (o×a)(Ge)_k − Σ_j e_j A_jk d_j×a − ½ τ_k a×d_k
+//! W_k    = ∫ψ_k ρ_pᵀ = P_kᵀ + d_k y_kᵀ − ½ τ_k d_k aᵀ − a[(Ge)_k oᵀ + (G₁e)_k aᵀ]
+//!          − a Σ_j e_j A_jk d_jᵀ + ½ c_k a aᵀ
+//! r_jk   = ∫ψ_j·ψ_k = m_jk d_j·d_k + ∫ρ (He)_j (He)_k
+//! I*(e)  = I_o + (2 tr P + tr D) 1 − P − Pᵀ − D,   P = ∫ρ r δᵀ,  D = ∫ρ δ δᵀ
+//! ```
+//!
+//! Cost per evaluation: `O(n_b⁴)` for the quartic terms with `n_b` modes per bending direction,
+//! `O(n²)` otherwise; no allocation.
+
+use nalgebra::{DMatrix, Matrix3, Vector3};
+
+use super::so3;
+use crate::model::BeamModes;
+
+/// Configuration-dependent modal sums of one flexible body, written by the position pass.
+#[derive(Clone, Debug)]
+pub(crate) struct FlexState {
+    /// `y_k = Σ_j m_jk e_j d_j` [kg·m].
+    pub y: Vec<Vector3<f64>>,
+    /// First moment `S(e)` [kg·m], body frame.
+    pub s: Vector3<f64>,
+    /// Inertia tensor of the deformed body about its origin [kg·m²].
+    pub istar: Matrix3<f64>,
+    /// `Ẽ_k = ∫ψ_k dm` [kg].
+    pub et: Vec<Vector3<f64>>,
+    /// `h_k = ∫ρ_p × ψ_k dm` [kg·m].
+    pub hk: Vec<Vector3<f64>>,
+    /// `W_k = ∫ψ_k ρ_pᵀ dm` [kg·m].
+    pub w: Vec<Matrix3<f64>>,
+    /// `tr W_k` [kg·m].
+    pub trw: Vec<f64>,
+    /// Modal mass `r_jk(e) = ∫ψ_j·ψ_k dm` \[kg\].
+    pub r: DMatrix<f64>,
+    /// `A_jk = ∫ρ φ_j (He)_k` \[kg\] (second order).
+    pub a: DMatrix<f64>,
+    /// Scratch: `He`-type vectors of length n.
+    ge: Vec<f64>,
+    g1e: Vec<f64>,
+    tau: Vec<f64>,
+    c: Vec<f64>,
+    /// `quart[k] = ∫ρ (He)_k ėᵀHė` \[kg·m/s²\] of the last [`FlexState::velocity_terms`].
+    pub quart: Vec<f64>,
+}
+
+impl FlexState {
+    /// Workspace for a beam with `n` modes.
+    pub fn new(n: usize) -> Self {
+        FlexState {
+            y: vec![Vector3::zeros(); n],
+            s: Vector3::zeros(),
+            istar: Matrix3::zeros(),
+            et: vec![Vector3::zeros(); n],
+            hk: vec![Vector3::zeros(); n],
+            w: vec![Matrix3::zeros(); n],
+            trw: vec![0.0; n],
+            r: DMatrix::zeros(n, n),
+            a: DMatrix::zeros(n, n),
+            ge: vec![0.0; n],
+            g1e: vec![0.0; n],
+            tau: vec![0.0; n],
+            c: vec![0.0; n],
+            quart: vec![0.0; n],
+        }
+    }
+
+    /// Update every sum for modal coordinates `e` of a body with rigid part
+    /// `(m, m·c, I_o)` (the whole URDF inertial, beam included).
+    pub fn update(
+        &mut self,
+        modes: &BeamModes,
+        rigid: &(f64, Vector3<f64>, Matrix3<f64>),
+        e: &[f64],
+    ) {
+        let n = modes.len();
+        let (_, mc, io) = *rigid;
+        let ax = modes.axis;
+        let o = modes.origin;
+        // Linear parts (the paper's eq. 6 kinematics).
+        let mut s = mc;
+        let mut pe = Matrix3::zeros();
+        let mut dm = Matrix3::zeros();
+        for k in 0..n {
+            let mut y = Vector3::zeros();
+            for j in 0..n {
+                let mjk = modes.mass[(j, k)];
+                if mjk != 0.0 {
+                    y += modes.directions[j] * (mjk * e[j]);
+                }
+            }
+            self.y[k] = y;
+            s += modes.first_moment[k] * e[k];
+            pe += modes.p_tensor[k] * e[k];
+            dm += y * (modes.directions[k] * e[k]).transpose();
+        }
+        for k in 0..n {
+            let dk = modes.directions[k];
+            let pk = &modes.p_tensor[k];
+            let y = self.y[k];
+            self.et[k] = modes.first_moment[k];
+            self.hk[k] = so3::axial(pk) + y.cross(&dk);
+            self.w[k] = pk.transpose() + dk * y.transpose();
+            self.trw[k] = pk.trace() + y.dot(&dk);
+            for j in 0..n {
+                self.r[(j, k)] = modes.mass[(j, k)] * modes.directions[j].dot(&dk);
+            }
+        }
+        if !modes.is_second_order() {
+            self.s = s;
+            self.istar =
+                io + Matrix3::identity() * (2.0 * pe.trace() + dm.trace()) - pe - pe.transpose() - dm;
+            return;
+        }
+        // Second-order (foreshortening) parts.
+        let (g0, g1, t3, q4) = (
+            &modes.fs_mass,
+            &modes.fs_moment,
+            &modes.fs_cubic,
+            &modes.fs_quartic,
+        );
+        let mut gamma0 = 0.0;
+        let mut gamma1 = 0.0;
+        for k in 0..n {
+            let (mut a0, mut a1) = (0.0, 0.0);
+            for l in modes.blocks[k].clone() {
+                a0 += g0[(k, l)] * e[l];
+                a1 += g1[(k, l)] * e[l];
+            }
+            self.ge[k] = a0;
+            self.g1e[k] = a1;
+            gamma0 += a0 * e[k];
+            gamma1 += a1 * e[k];
+        }
+        // A_jk = Σ_l T_{j,kl} e_l, τ_j = Σ_k A_jk e_k.
+        for j in 0..n {
+            let mut tj = 0.0;
+            for k in 0..n {
+                let mut x = 0.0;
+                let base = (j * n + k) * n;
+                for l in modes.blocks[k].clone() {
+                    x += t3[base + l] * e[l];
+                }
+                self.a[(j, k)] = x;
+                tj += x * e[k];
+            }
+            self.tau[j] = tj;
+        }
+        // B_jk = Σ_lm Q_{jl,km} e_l e_m into r; c_k = Σ_l e_l Σ_mn Q_{kl,mn} e_m e_n.
+        for j in 0..n {
+            for k in 0..n {
+                let mut b = 0.0;
+                for l in modes.blocks[j].clone() {
+                    let base = (j * n + l) * n + k;
+                    let mut x = 0.0;
+                    for m in modes.blocks[k].clone() {
+                        x += q4[base * n + m] * e[m];
+                    }
+                    b += x * e[l];
+                }
+                self.r[(j, k)] += b;
+            }
+        }
+        let mut q4sum = 0.0;
+        for k in 0..n {
+            let mut ck = 0.0;
+            for l in modes.blocks[k].clone() {
+                let mut inner = 0.0;
+                for mm in 0..n {
+                    let base = ((k * n + l) * n + mm) * n;
+                    let mut x = 0.0;
+                    for nn in modes.blocks[mm].clone() {
+                        x += q4[base + nn] * e[nn];
+                    }
+                    inner += x * e[mm];
+                }
+                ck += inner * e[l];
+            }
+            self.c[k] = ck;
+            q4sum += ck * e[k];
+        }
+        // First moment and its partials.
+        s -= ax * (0.5 * gamma0);
+        let mut t3v = Vector3::zeros();
+        for j in 0..n {
+            t3v += modes.directions[j] * (e[j] * self.tau[j]);
+        }
+        let oxa = o.cross(&ax);
+        for k in 0..n {
+            let dk = modes.directions[k];
+            self.et[k] -= ax * self.ge[k];
+            let mut sum_a = Vector3::zeros();
+            let mut sum_ad = Vector3::zeros();
+            for j in 0..n {
+                let ajk = self.a[(j, k)];
+                if ajk != 0.0 {
+                    let dj = modes.directions[j] * (e[j] * ajk);
+                    sum_a += dj.cross(&ax);
+                    sum_ad += dj;
+                }
+            }
+            self.hk[k] += -oxa * self.ge[k] - sum_a - ax.cross(&dk) * (0.5 * self.tau[k]);
+            self.w[k] += -dk * ax.transpose() * (0.5 * self.tau[k])
+                - ax * (o * self.ge[k] + ax * self.g1e[k]).transpose()
+                - ax * sum_ad.transpose()
+                + ax * ax.transpose() * (0.5 * self.c[k]);
+            self.trw[k] += -self.ge[k] * ax.dot(&o) - self.g1e[k] + 0.5 * self.c[k];
+        }
+        let p_tot = pe - (o * gamma0 + ax * gamma1) * ax.transpose() * 0.5;
+        let d_tot = dm - (t3v * ax.transpose() + ax * t3v.transpose()) * 0.5
+            + ax * ax.transpose() * (0.25 * q4sum);
+        self.s = s;
+        self.istar = io + Matrix3::identity() * (2.0 * p_tot.trace() + d_tot.trace())
+            - p_tot
+            - p_tot.transpose()
+            - d_tot;
+    }
+
+    /// Velocity-level terms of the second-order kinematics for modal speeds `ed` (after
+    /// [`FlexState::update`] at the same `e`): returns `(ėᵀGė, (o×a) ėᵀGė + Σ_j e_j (ėᵀT_jė) d_j×a)`
+    /// and fills `quart`. Zero for linear kinematics.
+    pub fn velocity_terms(
+        &mut self,
+        modes: &BeamModes,
+        e: &[f64],
+        ed: &[f64],
+    ) -> (f64, Vector3<f64>) {
+        let n = modes.len();
+        if !modes.is_second_order() {
+            return (0.0, Vector3::zeros());
+        }
+        if ed.iter().all(|x| *x == 0.0) {
+            self.quart.fill(0.0);
+            return (0.0, Vector3::zeros());
+        }
+        let ax = modes.axis;
+        let (g0, t3, q4) = (&modes.fs_mass, &modes.fs_cubic, &modes.fs_quartic);
+        let mut gdd = 0.0;
+        for k in 0..n {
+            for l in modes.blocks[k].clone() {
+                gdd += ed[k] * g0[(k, l)] * ed[l];
+            }
+        }
+        let mut v = modes.origin.cross(&ax) * gdd;
+        for j in 0..n {
+            if e[j] == 0.0 {
+                continue;
+            }
+            let mut x = 0.0;
+            for k in 0..n {
+                let base = (j * n + k) * n;
+                for l in modes.blocks[k].clone() {
+                    x += t3[base + l] * ed[k] * ed[l];
+                }
+            }
+            v += modes.directions[j].cross(&ax) * (e[j] * x);
+        }
+        for k in 0..n {
+            let mut qk = 0.0;
+            for l in modes.blocks[k].clone() {
+                if e[l] == 0.0 {
+                    continue;
+                }
+                let mut inner = 0.0;
+                for m in 0..n {
+                    let base = ((k * n + l) * n + m) * n;
+                    let mut x = 0.0;
+                    for nn in modes.blocks[m].clone() {
+                        x += q4[base + nn] * ed[nn];
+                    }
+                    inner += x * ed[m];
+                }
+                qk += inner * e[l];
+            }
+            self.quart[k] = qk;
+        }
+        (gdd, v)
+    }
+
+    /// Second-order part of `∫ρ δ̇ × ψ_k dm` for modal speeds `ed`:
+    /// `−Σ_j ė_j [A_jk d_j×a + A_kj a×d_k]` (zero for linear kinematics).
+    pub fn coriolis_extra(&self, modes: &BeamModes, k: usize, ed: &[f64]) -> Vector3<f64> {
+        if !modes.is_second_order() {
+            return Vector3::zeros();
+        }
+        let ax = modes.axis;
+        let dk = modes.directions[k];
+        let mut a1 = Vector3::zeros();
+        let mut a2 = 0.0;
+        for (j, &edj) in ed.iter().enumerate() {
+            if edj != 0.0 {
+                a1 += modes.directions[j] * (self.a[(j, k)] * edj);
+                a2 += self.a[(k, j)] * edj;
+            }
+        }
+        -(a1.cross(&ax) + ax.cross(&dk) * a2)
+    }
+}

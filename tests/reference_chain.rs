@@ -1,0 +1,162 @@
+//! flexkane with its default modelling (second-order beam kinematics, clamped-mass modes built
+//! for what each link carries, ≤ 3 modes per direction) against a geometrically exact reference:
+//! the rigid-finite-element chain of `scripts/reference_chain.py` (MuJoCo; S, 2S, 4S segments,
+//! Richardson-extrapolated at the observed order), whose numbers are committed in
+//! `tests/fixtures/reference/` with the reference's own error estimate beside every output.
+//!
+//! Invariant: the flexible-link tip deflections (beam frame, `tip.<link>.y|z`) and the joint
+//! angles of a run agree with the converged reference within the stated fraction of each output's
+//! peak, over the horizon within which the refined references agree with one another. Each check
+//! also asserts that the reference's own error estimate is well below the tolerance, so that the
+//! reference is fit to judge.
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::process::Command;
+
+/// A table read from a CSV file: column name → values.
+struct Table {
+    columns: HashMap<String, Vec<f64>>,
+}
+
+impl Table {
+    fn read(path: &Path) -> Table {
+        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path:?}: {e}"));
+        let mut lines = text.lines();
+        let header: Vec<String> = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .collect();
+        let mut cols = vec![Vec::new(); header.len()];
+        for line in lines.filter(|l| !l.trim().is_empty()) {
+            for (i, v) in line.split(',').enumerate() {
+                cols[i].push(v.trim().parse::<f64>().unwrap_or(f64::NAN));
+            }
+        }
+        Table {
+            columns: header.into_iter().zip(cols).collect(),
+        }
+    }
+
+    fn col(&self, name: &str) -> &[f64] {
+        self.columns
+            .get(name)
+            .unwrap_or_else(|| panic!("no column {name}"))
+    }
+}
+
+/// Run `flexkane simulate` with `args` (output every 0.01 s, like the fixtures) and read its
+/// states.csv.
+fn simulate(name: &str, args: &[&str]) -> Table {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let out = std::env::temp_dir().join(format!("flexkane_refchain_{name}_{}", std::process::id()));
+    let status = Command::new(env!("CARGO_BIN_EXE_flexkane"))
+        .current_dir(root)
+        .arg("simulate")
+        .args(args)
+        .args(["--dt", "0.01", "--no-plots", "--quiet", "--out"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success(), "{name}: flexkane simulate failed");
+    let t = Table::read(&out.join("states.csv"));
+    let _ = std::fs::remove_dir_all(&out);
+    t
+}
+
+/// Worst |ours − reference| over t ≤ t_max, in % of the reference's peak |value|, and the
+/// reference's own worst error estimate in the same units.
+fn worst(ours: &Table, reference: &Table, column: &str, t_max: f64) -> (f64, f64) {
+    let (t, r, a) = (reference.col("t"), reference.col(column), ours.col(column));
+    let ot = ours.col("t");
+    let err = reference.columns.get(&format!("err.{column}"));
+    let peak = r.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (mut e, mut own) = (0.0f64, 0.0f64);
+    for i in 0..t.len() {
+        if t[i] > t_max + 1e-9 {
+            break;
+        }
+        assert!((ot[i] - t[i]).abs() < 1e-9, "{column}: time grids differ at row {i}");
+        e = e.max((a[i] - r[i]).abs());
+        if let Some(err) = err {
+            own = own.max(err[i]);
+        }
+    }
+    (100.0 * e / peak, 100.0 * own / peak)
+}
+
+fn fixture(case: &str) -> Table {
+    Table::read(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/reference")
+            .join(format!("{case}.csv")),
+    )
+}
+
+/// Check every listed column within `tol` % of its peak up to `t_max`; print the table.
+fn check(case: &str, ours: &Table, columns: &[&str], t_max: f64, tol: f64) {
+    let reference = fixture(case);
+    let mut failures = Vec::new();
+    for c in columns {
+        let (e, own) = worst(ours, &reference, c, t_max);
+        println!("{case:>18} {c:<14} worst error {e:7.3} % of peak (reference's own {own:.3} %), t ≤ {t_max} s");
+        if !(e <= tol) || !(own < 0.5 * tol) {
+            failures.push(format!("{c}: {e:.3} % (reference {own:.3} %), bound {tol} %"));
+        }
+    }
+    assert!(failures.is_empty(), "{case}: {failures:?}");
+}
+
+const TIPS: &[&str] = &["tip.link1.y", "tip.link1.z", "tip.link2.y", "tip.link2.z"];
+const PAPER: &[&str] = &[
+    "robots/paper/paper.urdf",
+    "--flex",
+    "robots/paper/paper_flex_defaults.yaml",
+];
+
+#[test]
+fn soft_pendulum_agrees_with_its_exact_chain() {
+    let ours = simulate(
+        "pendulum",
+        &[
+            "robots/soft_pendulum/soft_pendulum.urdf",
+            "--flex",
+            "robots/soft_pendulum/soft_pendulum_flex.yaml",
+            "--t-end",
+            "1",
+        ],
+    );
+    check(
+        "soft_pendulum",
+        &ours,
+        &["joint1", "joint2", "tip.link1.z", "tip.link2.z"],
+        1.0,
+        2.0,
+    );
+}
+
+#[test]
+fn paper_robot_brakes_on_full_gravity() {
+    let mut args = PAPER.to_vec();
+    args.extend(["--motors-locked", "--t-end", "10"]);
+    let ours = simulate("locked_g1", &args);
+    check("paper_locked_g1", &ours, &["tip.link1.z", "tip.link2.z"], 10.0, 1.0);
+}
+
+#[test]
+fn paper_robot_brakes_on_tenth_gravity() {
+    let mut args = PAPER.to_vec();
+    args.extend(["--motors-locked", "--t-end", "10", "--gravity", "0,0,-0.981"]);
+    let ours = simulate("locked_g01", &args);
+    check("paper_locked_g01", &ours, &["tip.link1.z", "tip.link2.z"], 10.0, 0.5);
+}
+
+#[test]
+fn paper_fall_every_tip_component() {
+    let mut args = vec!["robots/paper/fall.yaml", "--flex", "robots/paper/paper_flex_defaults.yaml"];
+    args.extend(["--t-end", "3"]);
+    let ours = simulate("fall_g1", &args);
+    check("paper_fall_g1", &ours, TIPS, 3.0, 1.0);
+}

@@ -1,0 +1,201 @@
+//! Second-order (foreshortening) beam kinematics, checked against its definition.
+//!
+//! Invariant: a point at arc length `x` of a flexible link sits at
+//! `p(x) = o_world + R_world (r(x) + w(x) − ½ a ∫₀ˣ |w′|² dσ)` (inextensible beam to second order),
+//! and everything the link carries hangs at its foreshortened tip. The engine's kinetic energy
+//! `½ vᵀ M(q) v` and gravitational potential must then equal, by brute force, `½∫ρ|ṗ|² dx` and
+//! `−∫ρ g·p dx` over the beams (ṗ by central differences of the point positions along the motion,
+//! the integral by Gauss quadrature) plus the rigid bodies' own energies: an independent
+//! construction that shares only the body poses and the shape functions with the engine.
+//! Also: the composite mass matrix equals the column-by-column recursive one, and M is the Hessian
+//! of the kinetic energy, with the foreshortening terms on.
+
+mod common;
+
+use approx::assert_relative_eq;
+use common::*;
+use flexkane::kane::{self, Data};
+use flexkane::model::modal::composite_rule;
+use flexkane::model::*;
+use nalgebra::{DVector, Matrix3, Vector3};
+
+/// A spatial chain whose flexible links carry only their beam's line mass (so the brute-force
+/// energy of a link is the beam integral alone), with a rigid payload on the tip.
+fn chain() -> Model {
+    let mut b = ModelBuilder::new("chain");
+    b.root("base", RigidInertia::zero());
+    let beam1 = Beam::along_x(1.0, 30.0, 2.0, 2, 2);
+    let modes1 = BeamModes::new(&beam1, TipLoad::default());
+    let j1 = Joint::revolute("j1", at(0.0, 0.0, 0.3), Vector3::z());
+    b.add_body(
+        BodySpec::new("link1", 0, j1, line_mass_inertia(&beam1, &modes1)).with_beam(beam1),
+    );
+    let beam2 = Beam::along_x(0.8, 12.0, 1.5, 1, 2);
+    let modes2 = BeamModes::new(&beam2, TipLoad::default());
+    let j2 = Joint::revolute("j2", at(1.0, 0.0, 0.0), Vector3::y());
+    b.add_body(
+        BodySpec::new("link2", 1, j2, line_mass_inertia(&beam2, &modes2)).with_beam(beam2),
+    );
+    let j3 = Joint::fixed("tip", at(0.8, 0.0, 0.0));
+    let payload = RigidInertia {
+        mass: 0.7,
+        com: Vector3::new(0.05, 0.02, -0.01),
+        inertia_com: Matrix3::from_diagonal(&Vector3::new(2e-3, 3e-3, 4e-3)),
+    };
+    b.add_body(BodySpec::new("payload", 2, j3, payload));
+    b.build().unwrap()
+}
+
+/// World positions of the quadrature points of every flexible link, and the rigid bodies' poses.
+fn points(model: &Model, data: &mut Data, q: &DVector<f64>) -> Vec<Vec<Vector3<f64>>> {
+    kane::forward_kinematics(model, data, q);
+    model
+        .bodies
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let Some(modes) = &b.modes else {
+                return Vec::new();
+            };
+            let (ms, mn) = b.mode_coords;
+            let e = &q.as_slice()[ms..ms + mn];
+            let (xs, _) = composite_rule(modes.length, 8, 16);
+            let kb = &data.bodies[i];
+            xs.iter()
+                .map(|&x| {
+                    let local = modes.origin + modes.axis * x + modes.displacement(x, e);
+                    kb.pos_world + kb.rot_world * local
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Brute-force kinetic and gravitational energy at (q, v).
+fn brute_energy(model: &Model, q: &DVector<f64>, v: &DVector<f64>) -> (f64, f64) {
+    let mut data = Data::new(model);
+    let h = 1e-6;
+    let qp = q + v * h;
+    let qm = q - v * h;
+    let pp = points(model, &mut data, &qp);
+    let poses_p: Vec<_> = (0..model.bodies.len()).map(|i| data.pose_world(i)).collect();
+    let pm = points(model, &mut data, &qm);
+    let poses_m: Vec<_> = (0..model.bodies.len()).map(|i| data.pose_world(i)).collect();
+    let p0 = points(model, &mut data, q);
+    let (mut kin, mut pot) = (0.0, 0.0);
+    for (i, b) in model.bodies.iter().enumerate() {
+        if let Some(modes) = &b.modes {
+            let (_, ws) = composite_rule(modes.length, 8, 16);
+            for (k, w) in ws.iter().enumerate() {
+                let vel = (pp[i][k] - pm[i][k]) / (2.0 * h);
+                let dm = modes.mass_per_length * w;
+                kin += 0.5 * dm * vel.norm_squared();
+                pot -= dm * model.gravity.dot(&p0[i][k]);
+            }
+        } else if b.inertia.mass > 0.0 {
+            // Rigid body: ½ m |v_c|² + ½ ωᵀ I_c ω, from its poses.
+            let c = nalgebra::Point3::from(b.inertia.com);
+            let vc = (poses_p[i] * c - poses_m[i] * c) / (2.0 * h);
+            let dr = (poses_p[i].rotation * poses_m[i].rotation.inverse()).scaled_axis();
+            let omega = dr / (2.0 * h);
+            let r = data.pose_world(i).rotation.to_rotation_matrix().into_inner();
+            let ic = r * b.inertia.inertia_com * r.transpose();
+            kin += 0.5 * b.inertia.mass * vc.norm_squared() + 0.5 * omega.dot(&(ic * omega));
+            let cw = data.pose_world(i) * c;
+            pot -= b.inertia.mass * model.gravity.dot(&cw.coords);
+        }
+    }
+    (kin, pot)
+}
+
+/// A state with deflections of 10–25 % of the link lengths, so the foreshortening (and its
+/// velocity) is far from negligible.
+fn large_state(model: &Model, seed: u64) -> (DVector<f64>, DVector<f64>) {
+    let mut rng = Lcg(seed);
+    let mut q = rng.vector(model.dof(), 0.6);
+    let v = rng.vector(model.dof(), 1.5);
+    for (_, b) in model.flexible_bodies() {
+        let (ms, mn) = b.mode_coords;
+        let l = b.beam.as_ref().unwrap().length;
+        for k in 0..mn {
+            q[ms + k] *= 0.3 * l / (k as f64 + 1.0);
+        }
+    }
+    (q, v)
+}
+
+#[test]
+fn energies_equal_the_beam_integrals_of_the_foreshortened_field() {
+    let model = chain();
+    let mut data = Data::new(&model);
+    for seed in [1, 2, 3] {
+        let (q, v) = large_state(&model, seed);
+        let e = kane::energy(&model, &mut data, &q, &v);
+        let (kin, pot) = brute_energy(&model, &q, &v);
+        assert_relative_eq!(e.kinetic, kin, max_relative = 1e-8);
+        assert_relative_eq!(e.gravity, pot, max_relative = 1e-10, epsilon = 1e-10);
+    }
+}
+
+#[test]
+fn linear_kinematics_differs_from_the_field_by_the_foreshortening() {
+    // The same chain with kinematics: linear is *not* the foreshortened field: its energies
+    // differ from the brute-force integrals of the second-order field by far more than the
+    // tolerance above (so the test above can tell the two apart).
+    let model = chain();
+    let mut lin = chain();
+    for b in lin.bodies.iter_mut() {
+        if let (Some(beam), Some(modes)) = (b.beam.as_mut(), b.modes.as_mut()) {
+            beam.kinematics = BeamKinematics::Linear;
+            *modes = BeamModes::new(beam, modes.tip);
+        }
+    }
+    let (q, v) = large_state(&model, 1);
+    let mut data = Data::new(&lin);
+    let e = kane::energy(&lin, &mut data, &q, &v);
+    let (kin, _) = brute_energy(&model, &q, &v);
+    assert!(
+        ((e.kinetic - kin) / kin).abs() > 1e-4,
+        "linear {} vs second-order field {kin}",
+        e.kinetic
+    );
+}
+
+#[test]
+fn payload_hangs_at_the_foreshortened_tip() {
+    let model = chain();
+    let mut data = Data::new(&model);
+    let (q, _) = large_state(&model, 4);
+    kane::forward_kinematics(&model, &mut data, &q);
+    let b2 = &model.bodies[2];
+    let modes = b2.modes.as_ref().unwrap();
+    let (ms, mn) = b2.mode_coords;
+    let e = &q.as_slice()[ms..ms + mn];
+    let tip_local = modes.origin + modes.axis * modes.length + modes.displacement(modes.length, e);
+    let tip_world = data.bodies[2].pos_world + data.bodies[2].rot_world * tip_local;
+    assert_relative_eq!(data.bodies[3].pos_world, tip_world, epsilon = 1e-12);
+    // The foreshortening itself: −½ ∫|w′|², checked against the tip-deflection output.
+    let u = modes.foreshortening(modes.length, e);
+    assert!(u < -1e-3, "foreshortening {u}");
+    let tip = kane::tip_deflections(&model, &q).find(|t| t.body == 2).unwrap();
+    assert_relative_eq!(tip.displacement_beam.x, u, epsilon = 1e-12);
+}
+
+#[test]
+fn mass_matrix_is_consistent_with_the_recursive_pass_and_the_energy() {
+    for model in [chain(), mixed_tree()] {
+        let mut data = Data::new(&model);
+        let (q, v) = large_state(&model, 7);
+        let m = kane::mass_matrix(&model, &mut data, &q).clone();
+        let mc = kane::mass_matrix_by_columns(&model, &mut data, &q).clone();
+        let scale = m.amax();
+        assert!(
+            (&m - &mc).amax() < 1e-11 * scale,
+            "{}: composite vs columns {}",
+            model.name,
+            (&m - &mc).amax()
+        );
+        let t = kane::energy(&model, &mut data, &q, &v).kinetic;
+        assert_relative_eq!(t, 0.5 * v.dot(&(&m * &v)), max_relative = 1e-12);
+    }
+}
