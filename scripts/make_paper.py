@@ -34,7 +34,7 @@ RHO_STEEL = 7850.0                # [kg/m³]
 GEAR = 100.0                      # gear ratio N of every joint [-]
 ROTOR = [0.1, 0.1, 0.005]         # rotor inertia I_r about the rotor axis [kg·m²]
 MODES = 2                         # assumed modes per bending direction, links 1 and 2
-MODES_DEFAULTS = 2                # the same in paper_flex_defaults.yaml
+MODES_DEFAULTS = 3                # the same physical links in paper_flex_defaults.yaml: 3 per direction
 EFFORT = 60000.0                  # link-side torque limit [N·m] (gravity at joint 2 is ~4.5e4)
 VELOCITY = 2.0                    # [rad/s]
 

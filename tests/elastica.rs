@@ -6,11 +6,11 @@
 //! shooting on θ′(0) with RK4 (2000 steps, bisection to 1e-14): its tip deflections are
 //! checked against Bisshopp & Drucker's table (α = PL²/EI = 1: δ_v/L = 0.30172,
 //! δ_h/L = 0.05643). flexkane's static equilibrium (Newton on the modal coordinates of the
-//! generalized forces at rest) with second-order kinematics gives the transverse deflection of
-//! linear beam theory (a vertical load does no work on the axial foreshortening) and the axial
-//! tip displacement of the inextensible beam to second order; the elastica shows how far that
-//! holds: the table printed and the bounds asserted below say where second-order kinematics
-//! stops being enough.
+//! generalized forces at rest) with second-order kinematics: a vertical load does no work on the
+//! axial foreshortening, so the transverse deflection is set by the bending energy alone, and
+//! linear theory's `½∫EI w″²` would give α/3; the quartic correction of the exact curvature
+//! (`κ² = w″² + (w′w″)² + …` of an inextensible curve) brings it to the elastica to the next
+//! order. The table printed and the bounds asserted below say where that stops being enough.
 
 mod common;
 
@@ -148,22 +148,28 @@ fn second_order_cantilever_against_the_elastica() {
             100.0 * errv,
             100.0 * errh
         );
-        // The transverse deflection is linear theory's PL³/3EI (clamped-mass modes carry it
-        // exactly): the second-order kinematics does not change it.
-        assert!((fv - alpha / 3.0).abs() < 1e-6 * alpha, "α {alpha}: {fv}");
-        // The axial tip displacement is the foreshortening ½∫w′² = α²/15 of that shape.
-        assert!(
-            (fh - alpha * alpha / 15.0).abs() < 1e-6 * alpha * alpha,
-            "α {alpha}: {fh}"
-        );
-        rows.push((ev, errv, errh));
+        rows.push((alpha, ev, errv, errh));
     }
-    // Where it holds: up to tip deflections of ~10 % of the length the transverse error is
-    // below 2.5 % and the axial one below 5 %; at 20 % (α = 0.6) they have grown to ~9 % and
-    // ~19 %; both grow as α² (the elastica's next order), which the second-order kinematics
-    // leaves out.
-    let (ev, errv, errh) = rows[1];
-    assert!(ev > 0.09 && errv.abs() < 0.025 && errh.abs() < 0.05, "{:?}", rows[1]);
-    let growth = rows[3].1 / rows[1].1;
-    assert!((3.0..5.0).contains(&growth), "error growth {growth} (α² predicts 4)");
+    // Without the curvature correction the transverse deflection would be linear theory's
+    // α/3 (+1.0 % at 10 % deflection, +4.0 % at 20 %, +10.5 % at 30 %). With it the error is one
+    // order higher: below 0.1 % up to 10 % deflection (α = 0.3), below 1 % at 20 % (α = 0.6).
+    for &(alpha, ev, errv, errh) in &rows {
+        let linear = (alpha / 3.0 - ev) / ev;
+        assert!(
+            errv.abs() < linear.abs() / 3.0,
+            "α {alpha}: {errv} vs linear {linear}"
+        );
+        if alpha <= 0.3 {
+            assert!(
+                errv.abs() < 1e-3 && errh.abs() < 1e-2,
+                "α {alpha}: {errv} {errh}"
+            );
+        }
+        if alpha <= 0.6 {
+            assert!(
+                errv.abs() < 1e-2 && errh.abs() < 3e-2,
+                "α {alpha}: {errv} {errh}"
+            );
+        }
+    }
 }

@@ -580,6 +580,14 @@ fn every_bundled_robot_loads_with_its_coordinates() {
     .map(|s| s.to_string())
     .collect();
     let paper_rigid: Vec<String> = paper_joints.iter().map(|s| s.to_string()).collect();
+    let mut paper3 = flex_joints(&paper_joints);
+    let mut pendulum: Vec<String> = vec!["joint1".into(), "joint2".into()];
+    for l in ["link1", "link2"] {
+        for m in ["y1", "y2", "y3", "z1", "z2", "z3"] {
+            paper3.push(format!("{l}.{m}"));
+            pendulum.push(format!("{l}.{m}"));
+        }
+    }
     let mut ur5_links = flex_joints(&ur5_joints);
     for l in ["upper_arm_link", "forearm_link"] {
         for m in ["y1", "y2", "z1", "z2"] {
@@ -597,7 +605,12 @@ fn every_bundled_robot_loads_with_its_coordinates() {
         (
             "paper/paper.urdf",
             Some("paper/paper_flex_defaults.yaml"),
-            paper.clone(),
+            paper3,
+        ),
+        (
+            "soft_pendulum/soft_pendulum.urdf",
+            Some("soft_pendulum/soft_pendulum_flex.yaml"),
+            pendulum,
         ),
         ("paper/paper.urdf", None, paper_rigid.clone()),
         ("paper/paper_rigid.urdf", None, paper_rigid.clone()),

@@ -21,11 +21,11 @@ joints:
 links:
   link1:
     flexural_rigidity: 3800000.0   # [N·m²], paper
-    modes: 2                       # per bending direction (y and z)
+    modes: 3                       # per bending direction (y and z)
     # length and axis default to the vector from the link origin to joint2's origin
     # (7.11 m along z); mass_per_length defaults to mass / length = 44.2869 kg/m
   link2:
     flexural_rigidity: 3800000.0   # [N·m²], paper
-    modes: 2                       # per bending direction (y and z)
+    modes: 3                       # per bending direction (y and z)
     # length and axis default to the vector from the link origin to joint3's origin
     # (7.11 m along x); mass_per_length defaults to mass / length = 39.2686 kg/m

@@ -131,8 +131,10 @@ impl FlexState {
         }
         if !modes.is_second_order() {
             self.s = s;
-            self.istar =
-                io + Matrix3::identity() * (2.0 * pe.trace() + dm.trace()) - pe - pe.transpose() - dm;
+            self.istar = io + Matrix3::identity() * (2.0 * pe.trace() + dm.trace())
+                - pe
+                - pe.transpose()
+                - dm;
             return;
         }
         // Second-order (foreshortening) parts.
@@ -318,4 +320,17 @@ impl FlexState {
         }
         -(a1.cross(&ax) + ax.cross(&dk) * a2)
     }
+}
+
+/// The tangent angle of an inextensible beam as a function of its linear slope rotation, to
+/// third order: the cross-section at a point turns by `φ = f(s) φ_lin`, `s = |φ_lin|`
+/// (`φ_lin = a × w′`; `|w′| = sin θ` for the slope angle θ of an inextensible beam, so
+/// θ = asin s = s (1 + s²/6) + O(s⁵)), `f(s) = 1 + s²/6`. The truncated series keeps the
+/// kinematics smooth at any slope (asin itself is singular at |w′| = 1, where the
+/// parametrization by w ends) and is exact to the order of the rest of the kinematics.
+/// Returns `(f, g, h)` with `g = f′/s` and `h = (f″ − f′/s)/s²`, which give the partials
+/// `∂φ/∂e_k = f r_k + g (φ_lin·r_k) φ_lin` and the quadratic velocity term
+/// `φ̈|_{ë=0} = 2g (φ_lin·ρ̇) ρ̇ + [g |ρ̇|² + h (φ_lin·ρ̇)²] φ_lin` (ρ̇ = φ̇_lin).
+pub(crate) fn tangent_angle(s: f64) -> (f64, f64, f64) {
+    (1.0 + s * s / 6.0, 1.0 / 3.0, 0.0)
 }

@@ -47,8 +47,8 @@ pub(crate) fn jacobians(model: &Model, data: &mut Data) {
             set(cj, j, &v, &w);
         }
         let (ps, pn) = model.bodies[parent].mode_coords;
-        for (k, (_, rk)) in body.attachment.iter().enumerate().take(pn) {
-            let wr = jl * rk;
+        for k in 0..body.attachment.len().min(pn) {
+            let wr = jl * data.att_rot[i][k];
             let dk = data.att[i][k];
             set(cj, ps + k, &(rt * (dk + wr.cross(&slide))), &(rt * wr));
         }

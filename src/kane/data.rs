@@ -88,6 +88,13 @@ pub struct Data {
     /// frame (the `attachment` displacement, with the foreshortening's `−a (H(x_a) e)_k` for a
     /// second-order parent).
     pub(crate) att: Vec<Vec<Vector3<f64>>>,
+    /// Per body: partial of the attachment's elastic rotation vector with respect to each parent
+    /// mode (`∂φ_a/∂e_k`, parent frame): the linear `r_k`, or for a second-order parent that of the
+    /// tangent angle `φ_a = (1 + |φ_lin|²/6) φ_lin` (asin to third order).
+    pub(crate) att_rot: Vec<Vec<Vector3<f64>>>,
+    /// Per body: `(φ_lin, g, h)` of the attachment rotation's second derivatives (see
+    /// [`super::beam::tangent_angle`]).
+    pub(crate) att_curv: Vec<(Vector3<f64>, f64, f64)>,
 }
 
 impl Data {
@@ -129,9 +136,16 @@ impl Data {
             .iter()
             .map(|b| b.attachment.iter().map(|(d, _)| *d).collect())
             .collect();
+        let att_rot = model
+            .bodies
+            .iter()
+            .map(|b| b.attachment.iter().map(|(_, r)| *r).collect())
+            .collect();
         Data {
             flex,
             att,
+            att_rot,
+            att_curv: vec![(Vector3::zeros(), 0.0, 0.0); model.bodies.len()],
             bodies: vec![
                 BodyKinematics {
                     rot: Matrix3::identity(),

@@ -180,6 +180,11 @@ fn add_elastic(model: &Model, q: &DVector<f64>, v: &DVector<f64>, out: &mut DVec
                 }
                 out[ms + k] += s;
             }
+            // The exact curvature's quartic correction (second-order kinematics only).
+            modes.curvature_correction(
+                &q.as_slice()[ms..ms + mn],
+                &mut out.as_mut_slice()[ms..ms + mn],
+            );
         }
     }
 }

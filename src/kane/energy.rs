@@ -15,7 +15,8 @@ pub struct Energy {
     pub kinetic: f64,
     /// Gravitational potential `−Σ m g·r_c` over all bodies, deformation included.
     pub gravity: f64,
-    /// Bending strain energy `½ eᵀ K e` of the flexible links.
+    /// Bending strain energy of the flexible links: `½ eᵀ K e`, plus with second-order kinematics
+    /// the quartic correction of the exact curvature.
     pub bending: f64,
     /// Strain energy of the joint springs `½ k (θ − q)²`.
     pub joint_springs: f64,
@@ -56,6 +57,11 @@ pub fn energy(model: &Model, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>
                 for j in 0..mn {
                     bending += 0.5 * q[ms + k] * modes.stiffness[(k, j)] * q[ms + j];
                 }
+            }
+            // V₄ of the curvature correction; its force is discarded here.
+            let mut sink = [0.0; 128];
+            if mn <= sink.len() {
+                bending += modes.curvature_correction(&q.as_slice()[ms..ms + mn], &mut sink[..mn]);
             }
         }
         let kb = &data.bodies[i];

@@ -20,6 +20,7 @@
 
 use nalgebra::{DVector, Matrix3, Vector3};
 
+use super::beam;
 use super::data::Data;
 use super::so3;
 use crate::model::{BeamModes, JointKind, Model};
@@ -40,6 +41,16 @@ pub(crate) fn positions(model: &Model, data: &mut Data, q: &DVector<f64>) {
             let e = q[ps + k];
             d_a += dk * e;
             phi_a += rk * e;
+        }
+        // On a second-order parent the cross-section turns by the tangent angle asin(|w′|) (an
+        // inextensible beam's |w′| is the sine of its slope) to third order, not by |w′|.
+        if second_order(model, parent).is_some() {
+            let (f, g, h) = beam::tangent_angle(phi_a.norm());
+            for (k, (_, rk)) in body.attachment.iter().enumerate().take(pn) {
+                data.att_rot[i][k] = rk * f + phi_a * (g * phi_a.dot(rk));
+            }
+            data.att_curv[i] = (phi_a, g, h);
+            phi_a *= f;
         }
         // Foreshortening of the attachment point on a second-order parent: −½ a eᵀH(x_a)e, and
         // the attachment's partial velocities d_k − a (H(x_a) e)_k.
@@ -147,13 +158,22 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
         let mut ddd = Vector3::zeros();
         let mut phid = Vector3::zeros();
         let mut phidd = Vector3::zeros();
+        let mut rho_d = Vector3::zeros();
         for (k, (_, rk)) in body.attachment.iter().enumerate().take(pn) {
             let (ev, ea) = (v[ps + k], a[ps + k]);
             let dk = data.att[i][k];
+            let pk = data.att_rot[i][k];
             dd += dk * ev;
             ddd += dk * ea;
-            phid += rk * ev;
-            phidd += rk * ea;
+            phid += pk * ev;
+            phidd += pk * ea;
+            rho_d += rk * ev;
+        }
+        if second_order(model, parent).is_some() {
+            // φ̈ at ë = 0 of the exact tangent angle.
+            let (pl, g, h) = data.att_curv[i];
+            let pr = pl.dot(&rho_d);
+            phidd += rho_d * (2.0 * g * pr) + pl * (g * rho_d.norm_squared() + h * pr * pr);
         }
         if let (Some(pm), Some(h)) = (second_order(model, parent), data.geo_attach[i].as_ref()) {
             // −a ėᵀH(x_a)ė: the attachment's foreshortening acceleration.
@@ -245,12 +265,12 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
                     rr += fs.r[(j, k)] * edd[j];
                 }
                 let cor = y1.cross(&dk) + fs.coriolis_extra(modes, k, ed);
-                data.pass[ms + k] += et.dot(&acc) + fs.hk[k].dot(&alpha)
-                    + omega.dot(&(fs.w[k] * omega))
-                    - w2 * fs.trw[k]
-                    + 2.0 * omega.dot(&cor)
-                    + rr
-                    + fs.quart[k];
+                data.pass[ms + k] +=
+                    et.dot(&acc) + fs.hk[k].dot(&alpha) + omega.dot(&(fs.w[k] * omega))
+                        - w2 * fs.trw[k]
+                        + 2.0 * omega.dot(&cor)
+                        + rr
+                        + fs.quart[k];
             }
             let (s, istar) = (fs.s, fs.istar);
             f = acc * m
@@ -307,8 +327,8 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
             let tp = cb.rot * cb.torque;
             f += fp;
             t += tp + cb.pos.cross(&fp);
-            for (k, (_, rk)) in cbody.attachment.iter().enumerate().take(mn) {
-                let wr = cb.jl * rk;
+            for k in 0..cbody.attachment.len().min(mn) {
+                let wr = cb.jl * data.att_rot[c][k];
                 let dk = data.att[c][k];
                 data.pass[ms + k] += (dk + wr.cross(&cb.slide)).dot(&fp) + wr.dot(&tp);
             }

@@ -481,6 +481,12 @@ pub struct BeamModes {
     /// `Q_{jl,km} = ∫ρ H_jl H_km dx` [kg/m], flat at `((j·n + l)·n + k)·n + m` (non-zero only
     /// with j, l in one block and k, m in one block).
     pub fs_quartic: Vec<f64>,
+    /// The quartic strain-energy tensor of the exact curvature to fourth order in `e`:
+    /// `C_{jk,lm} = ∫ S_jk S_lm dx` [N·m² · 1/m⁴·m], `S_jk(x) = ½√EI (φ_j′φ_k″ + φ_k′φ_j″)` for
+    /// modes of one direction, so that `½∫ (Σ_d √EI_d w_d′·w_d″)² dx = ½ Σ C e_j e_k e_l e_m`
+    /// (flat like `fs_quartic`). With κ² = |w″|² + (w′·w″)²/(1 − |w′|²) of an inextensible
+    /// curve, this is the first correction to `½∫EI|w″|²` (exact for equal EI in y and z).
+    pub fs_curvature: Vec<f64>,
 }
 
 impl BeamModes {
@@ -558,14 +564,19 @@ impl BeamModes {
             }
         }
         let ny = beam.modes_y.min(n);
-        let blocks: Vec<std::ops::Range<usize>> = (0..n)
-            .map(|k| if k < ny { 0..ny } else { ny..n })
-            .collect();
+        let blocks: Vec<std::ops::Range<usize>> =
+            (0..n).map(|k| if k < ny { 0..ny } else { ny..n }).collect();
         let second = beam.kinematics == BeamKinematics::SecondOrder && n > 0;
         let fs = if second {
-            second_order_integrals(&shapes, &blocks, rho, l, panels)
+            second_order_integrals(&shapes, &blocks, &eis, rho, l, panels)
         } else {
-            (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0), Vec::new(), Vec::new())
+            (
+                DMatrix::zeros(0, 0),
+                DMatrix::zeros(0, 0),
+                Vec::new(),
+                Vec::new(),
+                Vec::new(),
+            )
         };
         let mut damping = DMatrix::zeros(n, n);
         for k in 0..n {
@@ -594,7 +605,38 @@ impl BeamModes {
             fs_moment: fs.1,
             fs_cubic: fs.2,
             fs_quartic: fs.3,
+            fs_curvature: fs.4,
         }
+    }
+
+    /// Generalized elastic force of the curvature's quartic correction,
+    /// `f_m = ∂V₄/∂e_m = 2 Σ C_{mk,lp} e_k e_l e_p` \[N\], added to `out[m]`; returns `V₄` \[J\].
+    /// Zero for linear kinematics.
+    pub fn curvature_correction(&self, e: &[f64], out: &mut [f64]) -> f64 {
+        if !self.is_second_order() {
+            return 0.0;
+        }
+        let n = self.len();
+        let c = &self.fs_curvature;
+        let mut v4 = 0.0;
+        for m in 0..n {
+            let mut f = 0.0;
+            for k in self.blocks[m].clone() {
+                let mut inner = 0.0;
+                for l in 0..n {
+                    let base = ((m * n + k) * n + l) * n;
+                    let mut x = 0.0;
+                    for p in self.blocks[l].clone() {
+                        x += c[base + p] * e[p];
+                    }
+                    inner += x * e[l];
+                }
+                f += inner * e[k];
+            }
+            out[m] += 2.0 * f;
+            v4 += 0.5 * f * e[m];
+        }
+        v4
     }
 
     /// True when the beam uses the second-order (foreshortening) kinematics.
@@ -715,16 +757,18 @@ impl BeamModes {
     }
 }
 
-/// The second-order kinematics integrals of [`BeamModes`]: `(G, G₁, T, Q)` on the composite
+/// The second-order kinematics integrals of [`BeamModes`]: `(G, G₁, T, Q, C)` on the composite
 /// rule of `panels` 16-point panels over [0, L]. `H(x)` at every node is the integral over the
 /// whole panels before it plus a 16-point rule over the part of its own panel.
+#[allow(clippy::type_complexity)]
 fn second_order_integrals(
     shapes: &[ModeFunction],
     blocks: &[std::ops::Range<usize>],
+    eis: &[f64],
     rho: f64,
     length: f64,
     panels: usize,
-) -> (DMatrix<f64>, DMatrix<f64>, Vec<f64>, Vec<f64>) {
+) -> (DMatrix<f64>, DMatrix<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
     let n = shapes.len();
     let (gx, gw) = gauss_legendre(16);
     let h = length / panels as f64;
@@ -732,6 +776,8 @@ fn second_order_integrals(
     let mut g1 = DMatrix::zeros(n, n);
     let mut t3 = vec![0.0; n * n * n];
     let mut q4 = vec![0.0; n * n * n * n];
+    let mut c4 = vec![0.0; n * n * n * n];
+    let mut sx = DMatrix::<f64>::zeros(n, n);
     let mut hcum = DMatrix::<f64>::zeros(n, n);
     let mut hx = DMatrix::<f64>::zeros(n, n);
     let slopes = |x: f64, out: &mut Vec<f64>| {
@@ -758,7 +804,24 @@ fn second_order_integrals(
                 slopes(a + half * (ts + 1.0), &mut sl);
                 add_outer(&mut hx, &sl, half * wsub);
             }
-            let phi: Vec<f64> = shapes.iter().map(|s| s.eval(x).0).collect();
+            let vals: Vec<(f64, f64, f64)> = shapes.iter().map(|s| s.eval(x)).collect();
+            let phi: Vec<f64> = vals.iter().map(|v| v.0).collect();
+            for j in 0..n {
+                for k in blocks[j].clone() {
+                    sx[(j, k)] =
+                        0.5 * eis[j].sqrt() * (vals[j].1 * vals[k].2 + vals[k].1 * vals[j].2);
+                }
+            }
+            for j in 0..n {
+                for k in blocks[j].clone() {
+                    let sjk = wx * sx[(j, k)];
+                    for l in 0..n {
+                        for m in blocks[l].clone() {
+                            c4[((j * n + k) * n + l) * n + m] += sjk * sx[(l, m)];
+                        }
+                    }
+                }
+            }
             let rw = rho * wx;
             for j in 0..n {
                 for k in blocks[j].clone() {
@@ -790,7 +853,7 @@ fn second_order_integrals(
             add_outer(&mut hcum, &sl, 0.5 * h * w);
         }
     }
-    (g0, g1, t3, q4)
+    (g0, g1, t3, q4, c4)
 }
 
 #[cfg(test)]
