@@ -138,6 +138,11 @@ fn bench(c: &mut Criterion) {
             "robots/paper/paper.urdf",
             Some("robots/paper/paper_flex.yaml"),
         ),
+        (
+            "paper_defaults",
+            "robots/paper/paper.urdf",
+            Some("robots/paper/paper_flex_defaults.yaml"),
+        ),
     ] {
         let model = load(urdf, flex);
         let mut data = Data::new(&model);

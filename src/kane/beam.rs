@@ -65,6 +65,8 @@ pub(crate) struct FlexState {
     c: Vec<f64>,
     /// `quart[k] = ∫ρ (He)_k ėᵀHė` \[kg·m/s²\] of the last [`FlexState::velocity_terms`].
     pub quart: Vec<f64>,
+    /// `qe[(j·n + l)·n + k] = Σ_m Q_{jl,km} e_m` (position pass).
+    qe: Vec<f64>,
 }
 
 impl FlexState {
@@ -85,6 +87,7 @@ impl FlexState {
             tau: vec![0.0; n],
             c: vec![0.0; n],
             quart: vec![0.0; n],
+            qe: vec![0.0; n * n * n],
         }
     }
 
@@ -171,38 +174,38 @@ impl FlexState {
             }
             self.tau[j] = tj;
         }
-        // B_jk = Σ_lm Q_{jl,km} e_l e_m into r; c_k = Σ_l e_l Σ_mn Q_{kl,mn} e_m e_n.
+        // One contraction of Q with e: qe[(j·n + l)·n + k] = Σ_m Q_{jl,km} e_m (l in j's block).
+        // Then B_jk = Σ_l qe_{jl,k} e_l (into r), D_kl = Σ_m qe_{kl,m} e_m = ∫ρ H_kl u₂ and
+        // c_k = Σ_l D_kl e_l = ∫ρ (He)_k u₂.
         for j in 0..n {
-            for k in 0..n {
-                let mut b = 0.0;
-                for l in modes.blocks[j].clone() {
-                    let base = (j * n + l) * n + k;
+            for l in modes.blocks[j].clone() {
+                let base = (j * n + l) * n;
+                for k in 0..n {
+                    let row = &q4[(base + k) * n..(base + k + 1) * n];
                     let mut x = 0.0;
                     for m in modes.blocks[k].clone() {
-                        x += q4[base * n + m] * e[m];
+                        x += row[m] * e[m];
                     }
-                    b += x * e[l];
+                    self.qe[base + k] = x;
                 }
-                self.r[(j, k)] += b;
             }
         }
         let mut q4sum = 0.0;
-        for k in 0..n {
+        for j in 0..n {
             let mut ck = 0.0;
-            for l in modes.blocks[k].clone() {
-                let mut inner = 0.0;
-                for mm in 0..n {
-                    let base = ((k * n + l) * n + mm) * n;
-                    let mut x = 0.0;
-                    for nn in modes.blocks[mm].clone() {
-                        x += q4[base + nn] * e[nn];
-                    }
-                    inner += x * e[mm];
+            for l in modes.blocks[j].clone() {
+                let base = (j * n + l) * n;
+                let el = e[l];
+                let mut d = 0.0;
+                for k in 0..n {
+                    let x = self.qe[base + k];
+                    self.r[(j, k)] += x * el;
+                    d += x * e[k];
                 }
-                ck += inner * e[l];
+                ck += d * el;
             }
-            self.c[k] = ck;
-            q4sum += ck * e[k];
+            self.c[j] = ck;
+            q4sum += ck * e[j];
         }
         // First moment and its partials.
         s -= ax * (0.5 * gamma0);
@@ -259,7 +262,7 @@ impl FlexState {
             return (0.0, Vector3::zeros());
         }
         let ax = modes.axis;
-        let (g0, t3, q4) = (&modes.fs_mass, &modes.fs_cubic, &modes.fs_quartic);
+        let (g0, t3) = (&modes.fs_mass, &modes.fs_cubic);
         let mut gdd = 0.0;
         for k in 0..n {
             for l in modes.blocks[k].clone() {
@@ -280,24 +283,19 @@ impl FlexState {
             }
             v += modes.directions[j].cross(&ax) * (e[j] * x);
         }
-        for k in 0..n {
-            let mut qk = 0.0;
-            for l in modes.blocks[k].clone() {
-                if e[l] == 0.0 {
-                    continue;
-                }
-                let mut inner = 0.0;
-                for m in 0..n {
-                    let base = ((k * n + l) * n + m) * n;
-                    let mut x = 0.0;
-                    for nn in modes.blocks[m].clone() {
-                        x += q4[base + nn] * ed[nn];
-                    }
-                    inner += x * ed[m];
-                }
-                qk += inner * e[l];
+        // quart_k = Σ_l e_l Σ_mn Q_{kl,mn} ė_m ė_n = Σ_mn ė_m ė_n qe_{mn,k} (Q's pair symmetry).
+        self.quart.fill(0.0);
+        for m in 0..n {
+            if ed[m] == 0.0 {
+                continue;
             }
-            self.quart[k] = qk;
+            for nn in modes.blocks[m].clone() {
+                let w = ed[m] * ed[nn];
+                let base = (m * n + nn) * n;
+                for k in 0..n {
+                    self.quart[k] += w * self.qe[base + k];
+                }
+            }
         }
         (gdd, v)
     }
