@@ -291,6 +291,8 @@ def main(argv=None):
                     help="time chains above this many segments once (their runs take minutes)")
     ap.add_argument("--modes", default="1,2,3", help="flexkane modes per direction")
     ap.add_argument("--no-mujoco", action="store_true")
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the other cases' results from an earlier pareto.json in --out")
     ap.add_argument("--reference", default=None, help="reference fixtures dir (default tests/fixtures/reference)")
     ap.add_argument("--out", default=IMG, help="where pareto.md and the PNGs go")
     args = ap.parse_args(argv)
@@ -368,7 +370,18 @@ def main(argv=None):
                                 modes=e["modes"], label=e["label"], defaults=e["label"] == "defaults",
                                 wall=min(e["walls"]) if e["walls"] else None, err=e["err"], note=e["note"]))
         results[key] = dict(case=case, horizon=horizon, entries=entries)
-    write_outputs(results, args, exe, mujoco.__version__, time.perf_counter() - t_start)
+    total = time.perf_counter() - t_start
+    for r in results.values():
+        r["invocation"] = dict(seconds=round(total), quick=args.quick, repeat=args.repeat, segments=segs,
+                               modes=modes, when=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
+    old = os.path.join(args.out, "pareto.json")
+    if args.merge and os.path.exists(old):
+        with open(old) as f:
+            prev = json.load(f)
+        for k, v in prev.items():
+            results.setdefault(k, v)
+        results = {k: results[k] for k in CASES if k in results}
+    write_outputs(results, args, exe, mujoco.__version__, total)
 
 
 def fmt_err(e):
@@ -382,8 +395,10 @@ def fmt_err(e):
 def write_outputs(results, args, exe, mj_version, total):
     os.makedirs(args.out, exist_ok=True)
     try:
-        ver = subprocess.run(["git", "-C", ROOT, "log", "-1", "--format=%h %s"], capture_output=True,
-                             text=True).stdout.strip()
+        # The repository the binary sits in (e.g. /work/main for /work/main/target/release/flexkane).
+        ver = subprocess.run(["git", "-C", os.path.dirname(exe), "log", "-1", "--format=%h (%cd)", "--date=short"],
+                             capture_output=True, text=True).stdout.strip() or "?"
+        ver += ", binary of " + time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(os.path.getmtime(exe)))
     except OSError:
         ver = "?"
     cpu = platform.processor() or platform.machine()
@@ -397,9 +412,9 @@ def write_outputs(results, args, exe, mj_version, total):
         pass
     md = [f"# Error vs wall time: MuJoCo lumped chains and flexkane on the paper robot",
           "",
-          f"`python3 scripts/pareto.py{' --quick' if args.quick else ''}` (best of {args.repeat}, interleaved; "
-          f"{cpu}, {os.cpu_count()} cores; MuJoCo {mj_version}; flexkane binary `{os.path.relpath(exe, ROOT)}` "
-          f"built from `{ver}`; {total:.0f} s for the whole invocation).",
+          f"`python3 scripts/pareto.py {' '.join(sys.argv[1:])}` (interleaved timing rounds; "
+          f"{cpu}, {os.cpu_count()} cores; MuJoCo {mj_version}; flexkane binary `{exe}`, "
+          f"repository at {ver}).",
           "",
           "Error: worst deviation of link 2's tip deflection (y and z, each in % of its reference peak; "
           "a component with no peak, y in the brakes-on case, left out) from the converged reference "
@@ -410,7 +425,10 @@ def write_outputs(results, args, exe, mj_version, total):
         title = {"locked": "Brakes on (`paper_locked_g1`), 10 s",
                  "fall": f"The fall (`paper_fall_g1`), 10 s run, scored over [0, {r['horizon']:g}] s "
                          "(the reference's own refinements agree within 1 % of the peaks up to there)"}[key]
-        md += [f"## {title}", "", "| engine | setting | wall time for 10 s | error | note |", "| --- | --- | --- | --- | --- |"]
+        inv = r.get("invocation", {})
+        md += [f"## {title}", "",
+               f"Invocation: {inv.get('when', '?')}, {inv.get('seconds', '?')} s, MuJoCo segments "
+               f"{inv.get('segments', '?')}, flexkane modes {inv.get('modes', '?')}, best of {inv.get('repeat', '?')}.", "", "| engine | setting | wall time for 10 s | error | note |", "| --- | --- | --- | --- | --- |"]
         ents = sorted(r["entries"], key=lambda e: (e["engine"] != "MuJoCo", e["wall"] if e["wall"] else 1e9))
         for e in ents:
             wall = f"{e['wall']:.3g} s" if e["wall"] is not None else "–"
@@ -461,6 +479,8 @@ def plot(key, r, out):
         handles.append(Line2D([], [], ls="", marker=mk, color="k", mfc="none"))
         labels.append("flexkane defaults (no integrator options)" if f == "defaults" else f"flexkane {f}")
     ax.legend(handles, labels, fontsize=7, loc="best")
+    for lvl in (1.0, 2.0):
+        ax.axhline(lvl, color="tab:red", lw=0.8, ls="--" if lvl == 1 else ":")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("wall time for 10 s simulated [s]")

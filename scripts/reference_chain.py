@@ -127,10 +127,12 @@ class Inertia:
         """Thin rod of line mass rho from p0 along unit a: no inertia about its own axis."""
         m = rho * length
         c = np.asarray(p0, float) + 0.5 * length * a
-        # MuJoCo needs a positive-definite inertia: 1e-8 of the transverse value about the axis
+        # MuJoCo needs a positive-definite inertia: 1e-8 of the transverse value (at least 1e-12 kg m^2) about the axis
         # (no physical effect at the reference's precision).
         it = m * length**2 / 12.0
-        return Inertia.at_com(m, c, it * (np.eye(3) - (1 - ROD_AXIAL) * np.outer(a, a)))
+        if ROD_AXIAL * it >= 1e-12:
+            return Inertia.at_com(m, c, it * (np.eye(3) - (1 - ROD_AXIAL) * np.outer(a, a)))
+        return Inertia.at_com(m, c, it * (np.eye(3) - np.outer(a, a)) + 1e-12 * np.outer(a, a))
 
     def __add__(self, o):
         return Inertia(self.m + o.m, self.h + o.h, self.io + o.io)
@@ -420,6 +422,7 @@ def build_mjcf(robot, segments, *, motors_locked=False, gravity=(0, 0, -9.81), i
             out.append("</body>")
             return "\n".join(out)
         S = nseg(ln)
+        info.links[ln] = None  # tree order (pre-order), as flexkane's columns
         L, a, o, rho = b.length, b.axis, b.origin, b.rho
         el = L / S
         # Piece k (0..S): spans [s_k, s_k + len_k] of the neutral axis; node k (1..S) at s_k.
@@ -535,12 +538,13 @@ def make_model(case, S, dt=None, integrator="RK4", planar=True):
 
 
 def columns_of(info):
+    """flexkane's order: motor angles, joint angles (tree order), then the tips per link."""
     cols = []
-    for jn, (motor, _) in info.joints.items():
-        cols.append(jn)
     for jn, (motor, _) in info.joints.items():
         if motor is not None:
             cols.append(jn + ".motor")
+    for jn, (motor, _) in info.joints.items():
+        cols.append(jn)
     for ln in info.links:
         cols += [f"tip.{ln}.x", f"tip.{ln}.y", f"tip.{ln}.z"]
     return cols
@@ -560,11 +564,11 @@ class Sampler:
     def __call__(self, data):
         out = []
         for adr_m, adr_s in self.jq:
-            out.append((data.qpos[adr_m] if adr_m is not None else 0.0) +
-                       (data.qpos[adr_s] if adr_s is not None else 0.0))
-        for adr_m, adr_s in self.jq:
             if adr_m is not None:
                 out.append(data.qpos[adr_m])
+        for adr_m, adr_s in self.jq:
+            out.append((data.qpos[adr_m] if adr_m is not None else 0.0) +
+                       (data.qpos[adr_s] if adr_s is not None else 0.0))
         for rid, tid, v in self.tips:
             Rr = data.xmat[rid].reshape(3, 3)
             Rt = data.xmat[tid].reshape(3, 3)
@@ -1107,6 +1111,40 @@ def write_readme():
         f.write("\n".join(L) + "\n")
 
 
+def compare(case, states):
+    """Print a flexkane states.csv's deviation from the reference fixture of `case`: per column,
+    the worst |flexkane - reference| in % of the reference's peak over each window, beside the
+    reference's own error estimate (tip columns)."""
+    path = os.path.join(FIXTURES, case)
+    meta = json.load(open(path + ".json"))
+    ref_h = open(path + ".csv").readline().strip().split(",")
+    ref = np.loadtxt(path + ".csv", delimiter=",", skiprows=1)
+    fk_h = open(states).readline().strip().split(",")
+    fk = np.loadtxt(states, delimiter=",", skiprows=1, ndmin=2)
+    t = ref[:, 0]
+    t_fk = fk[:, 0]
+    windows = [w for w in (1.0, 1.5, 3.0) if w < meta["t_end"] - 1e-9] + [meta["t_end"]]
+    print(f"{states} against {path}.csv (agreement horizon of the reference: {meta['agreement_horizon_1pct']} s; "
+          f"flexkane ran to {t_fk[-1]:g} s)")
+    print(f"{'column':16s} {'peak':>10s} " + " ".join(f"{f'[0,{w:g}] s':>18s}" for w in windows))
+    for i, c in enumerate(ref_h):
+        if c == "t" or c.startswith("err.") or c not in fk_h:
+            continue
+        peak = meta["peak"].get(c, 0.0)
+        if peak <= 1e-9:
+            continue
+        cells = []
+        for w in windows:
+            m = t <= min(w, t_fk[-1]) + 1e-9
+            v = np.interp(t[m], t_fk, fk[:, fk_h.index(c)])
+            dev = 100 * np.max(np.abs(v - ref[m, i])) / peak
+            e = f"err.{c}"
+            est = f" ±{100 * np.max(ref[m, ref_h.index(e)]) / peak:.2g}" if e in ref_h else ""
+            cells.append(f"{dev:8.3f}{est:>6s} %" + ("*" if w > t_fk[-1] + 1e-9 else " "))
+        print(f"{c:16s} {peak:10.4g} " + " ".join(f"{x:>18s}" for x in cells))
+    print("(deviation in % of the reference's peak; ± the reference's own error estimate; * flexkane stopped earlier)")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--all", action="store_true", help="every case, fixtures and the summary")
@@ -1117,6 +1155,8 @@ def main(argv=None):
     ap.add_argument("--fixtures", default=None, help="write the fixtures here (default tests/fixtures/reference)")
     ap.add_argument("--checks", action="store_true", help="static sag and frequency checks against flexkane "
                     "(FLEXKANE=path, default target/release/flexkane)")
+    ap.add_argument("--compare", metavar="STATES_CSV", help="with one --case: a flexkane states.csv's deviation "
+                    "from that case's fixture")
     ap.add_argument("--xml", metavar="CASE", help="print the MJCF of CASE at --segments' first S and exit")
     args = ap.parse_args(argv)
     segs = tuple(int(s) for s in args.segments.split(","))
@@ -1127,6 +1167,11 @@ def main(argv=None):
         c = CASES[args.xml]
         robot = load_robot(os.path.join(ROOT, c["robot"][0]), os.path.join(ROOT, c["robot"][1]))
         print(build_mjcf(robot, segs[0], motors_locked=c["locked"], gravity=(0, 0, c["g"]))[0])
+        return
+    if args.compare:
+        if not args.case or len(args.case) != 1:
+            ap.error("--compare needs exactly one --case")
+        compare(args.case[0], args.compare)
         return
     cases = list(CASES) if args.all else (args.case or [])
     if not cases and not args.checks:
