@@ -105,6 +105,9 @@ class MjRun:
     def __init__(self, case, S, integrator):
         import mujoco
 
+        # The bisection's blown-up trials are expected: keep MuJoCo's warnings off the terminal
+        # and out of MUJOCO_LOG.TXT (the runs detect them through data.warning).
+        mujoco.set_mju_user_warning(lambda msg: None)
         self.mujoco = mujoco
         self.case, self.S, self.integrator = case, S, integrator
         self.model, self.info, _ = rc.make_model(case, S, dt=1e-4, integrator=integrator, planar=False)

@@ -487,11 +487,11 @@ PENDULUM = ("robots/soft_pendulum/soft_pendulum.urdf", "robots/soft_pendulum/sof
 CASES = {
     "paper_locked_g1": dict(robot=PAPER, locked=True, planar=(0, 1, 0), g=-9.81, t_end=10.0, v0={},
                             desc="paper robot, motors locked, released straight from rest, g = 9.81"),
-    "paper_locked_g01": dict(robot=PAPER, locked=True, planar=(0, 1, 0), g=-0.981, t_end=10.0, v0={},
+    "paper_locked_g01": dict(robot=PAPER, locked=True, dt_check_S=20, planar=(0, 1, 0), g=-0.981, t_end=10.0, v0={},
                              desc="paper robot, motors locked, released straight from rest, g = 0.981"),
-    "paper_fall_g1": dict(robot=PAPER, locked=False, dt_check_S=20, g=-9.81, t_end=10.0, v0={"joint1": 0.2},
+    "paper_fall_g1": dict(robot=PAPER, locked=False, segments=(8, 16, 32), dt_check_S=16, g=-9.81, t_end=10.0, v0={"joint1": 0.2},
                           desc="robots/paper/fall.yaml (motors free, joint1 0.2 rad/s), g = 9.81"),
-    "paper_fall_g01": dict(robot=PAPER, locked=False, dt_check_S=20, g=-0.981, t_end=10.0, v0={"joint1": 0.2},
+    "paper_fall_g01": dict(robot=PAPER, locked=False, segments=(8, 16, 32), dt_check_S=16, g=-0.981, t_end=10.0, v0={"joint1": 0.2},
                            desc="robots/paper/fall.yaml (motors free, joint1 0.2 rad/s), g = 0.981"),
     "soft_pendulum": dict(robot=PENDULUM, locked=False, planar=(0, 1, 0), g=-9.81, t_end=2.0, v0={},
                           desc="soft double pendulum released horizontal from rest, g = 9.81"),
@@ -745,9 +745,10 @@ def run_case(case, segs=(10, 20, 40), dt_check=True, write=True):
     result["max_error_estimate"] = maxerr
     result["refinement_difference_pct_of_peak"] = diff
     if dt_check:
-        # At the finest S, or for the expensive 3-D cases at the middle one: with dt scaled as
-        # 1/S^2 (a fixed fraction of the stability limit), the step's error on the physical modes
-        # falls with S, so the middle S bounds the finest's.
+        # At the finest S, or at the middle one where the finest is expensive (the 3-D falls;
+        # paper_locked_g01, whose twin paper_locked_g1 checks its finest): with dt scaled as 1/S^2
+        # (a fixed fraction of the stability limit), the step's error on the physical modes falls
+        # with S, so the middle S bounds the finest's.
         Sc = c.get("dt_check_S", S3)
         yc = runs[Sc][0]
         dt0 = runs[Sc][1]["dt"]
@@ -1023,8 +1024,10 @@ def write_readme():
          "interval. Halving the step changes the outputs far less than the refinement does (`dt_check`).",
          "The locked cases and the pendulum move in a plane by symmetry, so their out-of-plane hinges are",
          "left out (exact: the full 3-D chain gives the same numbers to 1e-14).", "",
-         "Each case is run at S, 2S, 4S = " + (", ".join(str(x) for x in R[cases[0]]["segments"]) if cases else "") +
-         " segments per flexible link and Richardson-extrapolated with the *observed* order",
+         "Each case is run at S, 2S, 4S segments per flexible link (10, 20, 40; the two 3-D falls 8, 16, 32:",
+         "their 40-segment chain has 166 coordinates, MuJoCo's mass matrix of a serial chain is dense, and",
+         "at a step of 2.4e-5 s it was too slow for the shared machine these were made on; `--segments`)",
+         "and Richardson-extrapolated with the *observed* order",
          "p = log2(max|y_S − y_2S| / max|y_2S − y_4S|) of every output (max over the window where the",
          "refinements agree within 1 %): y = y_4S + (y_4S − y_2S)/(2^p − 1). The reference's own error",
          "estimate is |y − y_4S|, the `err.` columns.", "",
@@ -1038,6 +1041,16 @@ def write_readme():
          "`<case>.json`: segments, steps, integrator, observed orders, the peak of every column, the error",
          "estimate's maximum per column over windows, the refinement differences in % of the peak, the dt",
          "check, the agreement horizon. `checks.json`: the sanity checks below.", "",
+         "Compare a flexkane run with a case (worst deviation per column in % of the reference's peak over",
+         "windows, beside the reference's own error estimate):", "",
+         "```",
+         "flexkane simulate robots/paper/paper.urdf --flex robots/paper/paper_flex.yaml --motors-locked \\",
+         "    --t-end 10 --dt 0.01 --out out/locked",
+         "python3 scripts/reference_chain.py --case paper_locked_g1 --compare out/locked/states.csv",
+         "```", "",
+         "The fall needs `initial: {v: {joint1: 0.2}}` (robots/paper/fall.yaml with `--t-end 10`), the one-tenth",
+         "gravity cases `--gravity 0,0,-0.981`, the pendulum",
+         "`flexkane simulate robots/soft_pendulum/soft_pendulum.urdf --flex robots/soft_pendulum/soft_pendulum_flex.yaml --t-end 2`.", "",
          "## Cases", "",
          "| case | what | duration | segments | RK4 steps [s] | coordinates | agreement horizon (1 % of peaks) |",
          "| --- | --- | --- | --- | --- | --- | --- |"]
@@ -1149,7 +1162,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--all", action="store_true", help="every case, fixtures and the summary")
     ap.add_argument("--case", action="append", choices=list(CASES), help="one case (repeatable)")
-    ap.add_argument("--segments", default="10,20,40", help="S,2S,4S (default 10,20,40)")
+    ap.add_argument("--segments", default=None, help="S,2S,4S (default: the case's, 10,20,40; the 3-D falls 8,16,32)")
     ap.add_argument("--no-dt-check", action="store_true", help="skip the dt/2 run at the finest S")
     ap.add_argument("--no-write", action="store_true", help="do not write fixtures")
     ap.add_argument("--fixtures", default=None, help="write the fixtures here (default tests/fixtures/reference)")
@@ -1159,14 +1172,14 @@ def main(argv=None):
                     "from that case's fixture")
     ap.add_argument("--xml", metavar="CASE", help="print the MJCF of CASE at --segments' first S and exit")
     args = ap.parse_args(argv)
-    segs = tuple(int(s) for s in args.segments.split(","))
+    segs = tuple(int(s) for s in args.segments.split(",")) if args.segments else None
     if args.fixtures:
         global FIXTURES
         FIXTURES = os.path.abspath(args.fixtures)
     if args.xml:
         c = CASES[args.xml]
         robot = load_robot(os.path.join(ROOT, c["robot"][0]), os.path.join(ROOT, c["robot"][1]))
-        print(build_mjcf(robot, segs[0], motors_locked=c["locked"], gravity=(0, 0, c["g"]))[0])
+        print(build_mjcf(robot, (segs or (10,))[0], motors_locked=c["locked"], gravity=(0, 0, c["g"]))[0])
         return
     if args.compare:
         if not args.case or len(args.case) != 1:
@@ -1177,9 +1190,10 @@ def main(argv=None):
     if not cases and not args.checks:
         ap.error("give --all, --case NAME or --checks")
     for case in cases:
-        run_case(case, segs, dt_check=not args.no_dt_check, write=not args.no_write)
+        run_case(case, segs or CASES[case].get("segments", (10, 20, 40)), dt_check=not args.no_dt_check,
+                 write=not args.no_write)
     if args.checks or args.all:
-        run_checks(segs)
+        run_checks(segs or (10, 20, 40))
     if cases or args.checks:
         write_readme()
 
