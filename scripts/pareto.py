@@ -146,7 +146,7 @@ class MjRun:
         return True, wall, t, series
 
 
-def largest_stable_step(mj, ref, horizon, t_end, log, rel=1.05, check_finer=True):
+def largest_stable_step(mj, ref, horizon, t_end, log, rel=1.05, check_finer=True, ratio_hint=None):
     """Bisection on dt for the largest step that finishes 10 s and whose error is within 2x that
     of a 4x finer step. Brackets around the linear stability estimate (2/omega_max for
     implicitfast, 2.785/omega_max for RK4; omega_max of the chain at rest), then bisects until
@@ -161,6 +161,20 @@ def largest_stable_step(mj, ref, horizon, t_end, log, rel=1.05, check_finer=True
             fin, wall, t, s = mj.run(dt, t_end)
             cache[dt] = (fin, wall, score(ref, horizon, t, s) if fin else None)
         return cache[dt]
+
+    if ratio_hint is not None:
+        # The long chains: start from the ratio step / linear limit the bisection found on the
+        # next shorter chain, and shrink by 1.15 until a run finishes (no bisection: each run of
+        # a 40-segment chain takes minutes).
+        dt = ratio_hint * lim
+        for _ in range(6):
+            if ok(dt)[0]:
+                log(f"    MuJoCo {mj.case} S = {mj.S} {mj.integrator}: omega_max {mj.omega:.4g} rad/s, linear limit "
+                    f"{lim:.3g} s, step {dt:.3g} s from the shorter chain's ratio {ratio_hint:.3f} (error "
+                    f"{fmt_err(ok(dt)[2])}; {len(cache)} runs; no bisection, no 4x-finer check)")
+                return dt, cache
+            dt /= 1.15
+        return None, cache
 
     lo = hi = None
     dt = lim
@@ -323,11 +337,16 @@ def main(argv=None):
         entries = []
         # MuJoCo: bisection (its runs give the error), then timing rounds.
         mj_runs = []
+        ratios = {}
         if not args.no_mujoco:
             for S in segs:
                 for integ in ("implicitfast", "RK4"):
                     mj = MjRun(case, S, integ)
-                    dt, cache = largest_stable_step(mj, ref, horizon, t_end, log, check_finer=S <= args.finer_max)
+                    long = S > args.finer_max
+                    dt, cache = largest_stable_step(mj, ref, horizon, t_end, log, check_finer=not long,
+                                                    ratio_hint=ratios.get(integ) if long else None)
+                    if dt is not None and not long:
+                        ratios[integ] = dt * mj.omega / (2.785 if integ == "RK4" else 2.0)
                     if dt is None:
                         log(f"    MuJoCo S = {S} {integ}: no stable step found")
                         continue
@@ -367,7 +386,7 @@ def main(argv=None):
                                 nv=int(mj.model.nv),
                                 note=f"nv {mj.model.nv}" + ("" if len(walls) >= args.repeat else
                                                             f"; timed {len(walls)}x" +
-                                                            ("" if mj.S <= args.finer_max else ", 4x-finer check skipped"))))
+                                                            ("" if mj.S <= args.finer_max else ", step from the shorter chain's ratio, 4x-finer check skipped"))))
         for e in fk:
             entries.append(dict(engine="flexkane", setting=f"{e['modes']} modes/dir, {e['label']}",
                                 modes=e["modes"], label=e["label"], defaults=e["label"] == "defaults",
