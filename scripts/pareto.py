@@ -286,7 +286,8 @@ def run_flexkane(exe, scen, opts, out):
         return None, None, None, "unreadable states.csv"
     series = {h: data[:, i] for i, h in enumerate(header)}
     stop = s.get("stop") or {}
-    note = "" if p.returncode == 0 else f"exit {p.returncode}: {stop.get('kind', '')} at t = {s.get('final_time', float('nan')):.3g} s"
+    note = "" if p.returncode == 0 else (f"exit {p.returncode}: {stop.get('kind', '')} at t = "
+                                         f"{s.get('final_time', float('nan')):.3g} s (wall time of the run up to there)")
     return float(s["wall_time"]), series["t"], series, note
 
 
@@ -304,6 +305,8 @@ def main(argv=None):
     ap.add_argument("--segments", default=None, help="MuJoCo segments (default 5,10,20,40; --quick 5,10,20)")
     ap.add_argument("--finer-max", type=int, default=20,
                     help="check the 4x finer step for chains up to this many segments (default 20)")
+    ap.add_argument("--rk4-max", type=int, default=40,
+                    help="run MuJoCo's RK4 only for chains up to this many segments (default 40)")
     ap.add_argument("--mj-repeat-max", type=int, default=20,
                     help="time chains above this many segments once (their runs take minutes)")
     ap.add_argument("--modes", default="1,2,3", help="flexkane modes per direction")
@@ -341,6 +344,8 @@ def main(argv=None):
         if not args.no_mujoco:
             for S in segs:
                 for integ in ("implicitfast", "RK4"):
+                    if integ == "RK4" and S > args.rk4_max:
+                        continue
                     mj = MjRun(case, S, integ)
                     long = S > args.finer_max
                     dt, cache = largest_stable_step(mj, ref, horizon, t_end, log, check_finer=not long,
