@@ -8,7 +8,11 @@ One invocation on one machine:
   `implicitfast` and by `RK4`, each at its own largest stable step, found by bisection: stable =
   finishes 10 s without blow-up (NaN, MuJoCo's bad-acceleration reset) and within 2x the error of
   a 4x-finer step. Wall time = the mj_step loop for 10 s (no sampling overhead inside: the loop is
-  mj_step(nstep) between samples; the samples' kinematics are computed afterwards).
+  mj_step(nstep) between samples; the samples' kinematics are computed afterwards). Chains longer
+  than --finer-max (20) segments, whose single run takes minutes, are not bisected: they start from
+  the step / linear-limit ratio the 20-segment chain found, shrink by 1.15 until a run finishes,
+  skip the 4x-finer check and are timed once (--mj-repeat-max); --rk4-max N leaves RK4 out above N
+  segments (a 40-segment RK4 run is about 15 minutes on a loaded 2-core machine).
 * flexkane: the CLI binary given by --flexkane (default target/release/flexkane), through a
   generated scenario and flexibility overlay in a temp dir: the paper robot's physical data
   (robots/paper/paper_flex.yaml without its modelling options, so flexkane's defaults apply) with
@@ -28,6 +32,8 @@ vs wall time: docs/img/pareto_locked.png, docs/img/pareto_fall.png.
 
 Run: pip install mujoco numpy pyyaml matplotlib; cargo build --release;
      python3 scripts/pareto.py [--flexkane PATH] [--quick] [--repeat N] [--cases locked,fall]
+     (the committed docs/img/pareto.* come from `python3 scripts/pareto.py --rk4-max 20`: 23 minutes
+     on the shared 2-core machine, most of it MuJoCo's 20- and 40-segment chains)
 """
 
 from __future__ import annotations
@@ -325,7 +331,6 @@ def main(argv=None):
     modes = [int(m) for m in args.modes.split(",")]
     import mujoco
 
-    lines = []
 
     def log(s):
         print(s, flush=True)
@@ -437,7 +442,7 @@ def write_outputs(results, args, exe, mj_version, total):
                     break
     except OSError:
         pass
-    md = [f"# Error vs wall time: MuJoCo lumped chains and flexkane on the paper robot",
+    md = ["# Error vs wall time: MuJoCo lumped chains and flexkane on the paper robot",
           "",
           f"`python3 scripts/pareto.py {' '.join(sys.argv[1:])}` (interleaved timing rounds; "
           f"{cpu}, {os.cpu_count()} cores; MuJoCo {mj_version}; flexkane binary `{exe}`, "

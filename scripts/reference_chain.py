@@ -35,6 +35,12 @@ Run (pip install mujoco numpy pyyaml):
   python3 scripts/reference_chain.py --case paper_locked_g1
   python3 scripts/reference_chain.py --case soft_pendulum --segments 10,20,40
   python3 scripts/reference_chain.py --checks              # static sag and frequency checks
+  python3 scripts/reference_chain.py --case paper_locked_g1 --compare out/locked/states.csv
+
+Default segments 10, 20, 40 (the two 3-D falls 8, 16, 32). Raw runs are cached in
+out/reference_chain/ (sampled qpos), so regenerating the fixtures after a change of the output
+definitions takes seconds; a change of the chain itself runs everything again (about an hour of
+one core).
 """
 
 from __future__ import annotations
@@ -782,7 +788,7 @@ def write_fixture(case, t, ext, err, cols, peak, tipcols, result):
 
 
 def print_summary(r):
-    print(f"  observed orders: " + ", ".join(f"{k} {v}" for k, v in r["observed_order"].items() if v is not None))
+    print("  observed orders: " + ", ".join(f"{k} {v}" for k, v in r["observed_order"].items() if v is not None))
     print(f"  agreement horizon (S{r['segments'][1]} vs S{r['segments'][2]} within 1 % of the peak): "
           f"{r['agreement_horizon_1pct']} s")
     for cn, d in r["refinement_difference_pct_of_peak"].items():
