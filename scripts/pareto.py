@@ -8,7 +8,11 @@ One invocation on one machine:
   `implicitfast` and by `RK4`, each at its own largest stable step, found by bisection: stable =
   finishes 10 s without blow-up (NaN, MuJoCo's bad-acceleration reset) and within 2x the error of
   a 4x-finer step. Wall time = the mj_step loop for 10 s (no sampling overhead inside: the loop is
-  mj_step(nstep) between samples; the samples' kinematics are computed afterwards).
+  mj_step(nstep) between samples; the samples' kinematics are computed afterwards). Chains longer
+  than --finer-max (20) segments, whose single run takes minutes, are not bisected: they start from
+  the step / linear-limit ratio the 20-segment chain found, shrink by 1.15 until a run finishes,
+  skip the 4x-finer check and are timed once (--mj-repeat-max); --rk4-max N leaves RK4 out above N
+  segments (a 40-segment RK4 run is about 15 minutes on a loaded 2-core machine).
 * flexkane: the CLI binary given by --flexkane (default target/release/flexkane), through a
   generated scenario and flexibility overlay in a temp dir: the paper robot's physical data
   (robots/paper/paper_flex.yaml without its modelling options, so flexkane's defaults apply) with
@@ -28,6 +32,8 @@ vs wall time: docs/img/pareto_locked.png, docs/img/pareto_fall.png.
 
 Run: pip install mujoco numpy pyyaml matplotlib; cargo build --release;
      python3 scripts/pareto.py [--flexkane PATH] [--quick] [--repeat N] [--cases locked,fall]
+     (the committed docs/img/pareto.* come from `python3 scripts/pareto.py --rk4-max 20`: 23 minutes
+     on the shared 2-core machine, most of it MuJoCo's 20- and 40-segment chains)
 """
 
 from __future__ import annotations
@@ -105,6 +111,9 @@ class MjRun:
     def __init__(self, case, S, integrator):
         import mujoco
 
+        # The bisection's blown-up trials are expected: keep MuJoCo's warnings off the terminal
+        # and out of MUJOCO_LOG.TXT (the runs detect them through data.warning).
+        mujoco.set_mju_user_warning(lambda msg: None)
         self.mujoco = mujoco
         self.case, self.S, self.integrator = case, S, integrator
         self.model, self.info, _ = rc.make_model(case, S, dt=1e-4, integrator=integrator, planar=False)
@@ -143,7 +152,7 @@ class MjRun:
         return True, wall, t, series
 
 
-def largest_stable_step(mj, ref, horizon, t_end, log, rel=1.05, check_finer=True):
+def largest_stable_step(mj, ref, horizon, t_end, log, rel=1.05, check_finer=True, ratio_hint=None):
     """Bisection on dt for the largest step that finishes 10 s and whose error is within 2x that
     of a 4x finer step. Brackets around the linear stability estimate (2/omega_max for
     implicitfast, 2.785/omega_max for RK4; omega_max of the chain at rest), then bisects until
@@ -158,6 +167,20 @@ def largest_stable_step(mj, ref, horizon, t_end, log, rel=1.05, check_finer=True
             fin, wall, t, s = mj.run(dt, t_end)
             cache[dt] = (fin, wall, score(ref, horizon, t, s) if fin else None)
         return cache[dt]
+
+    if ratio_hint is not None:
+        # The long chains: start from the ratio step / linear limit the bisection found on the
+        # next shorter chain, and shrink by 1.15 until a run finishes (no bisection: each run of
+        # a 40-segment chain takes minutes).
+        dt = ratio_hint * lim
+        for _ in range(6):
+            if ok(dt)[0]:
+                log(f"    MuJoCo {mj.case} S = {mj.S} {mj.integrator}: omega_max {mj.omega:.4g} rad/s, linear limit "
+                    f"{lim:.3g} s, step {dt:.3g} s from the shorter chain's ratio {ratio_hint:.3f} (error "
+                    f"{fmt_err(ok(dt)[2])}; {len(cache)} runs; no bisection, no 4x-finer check)")
+                return dt, cache
+            dt /= 1.15
+        return None, cache
 
     lo = hi = None
     dt = lim
@@ -269,7 +292,8 @@ def run_flexkane(exe, scen, opts, out):
         return None, None, None, "unreadable states.csv"
     series = {h: data[:, i] for i, h in enumerate(header)}
     stop = s.get("stop") or {}
-    note = "" if p.returncode == 0 else f"exit {p.returncode}: {stop.get('kind', '')} at t = {s.get('final_time', float('nan')):.3g} s"
+    note = "" if p.returncode == 0 else (f"exit {p.returncode}: {stop.get('kind', '')} at t = "
+                                         f"{s.get('final_time', float('nan')):.3g} s (wall time of the run up to there)")
     return float(s["wall_time"]), series["t"], series, note
 
 
@@ -287,10 +311,14 @@ def main(argv=None):
     ap.add_argument("--segments", default=None, help="MuJoCo segments (default 5,10,20,40; --quick 5,10,20)")
     ap.add_argument("--finer-max", type=int, default=20,
                     help="check the 4x finer step for chains up to this many segments (default 20)")
+    ap.add_argument("--rk4-max", type=int, default=40,
+                    help="run MuJoCo's RK4 only for chains up to this many segments (default 40)")
     ap.add_argument("--mj-repeat-max", type=int, default=20,
                     help="time chains above this many segments once (their runs take minutes)")
     ap.add_argument("--modes", default="1,2,3", help="flexkane modes per direction")
     ap.add_argument("--no-mujoco", action="store_true")
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the other cases' results from an earlier pareto.json in --out")
     ap.add_argument("--reference", default=None, help="reference fixtures dir (default tests/fixtures/reference)")
     ap.add_argument("--out", default=IMG, help="where pareto.md and the PNGs go")
     args = ap.parse_args(argv)
@@ -303,7 +331,6 @@ def main(argv=None):
     modes = [int(m) for m in args.modes.split(",")]
     import mujoco
 
-    lines = []
 
     def log(s):
         print(s, flush=True)
@@ -318,11 +345,18 @@ def main(argv=None):
         entries = []
         # MuJoCo: bisection (its runs give the error), then timing rounds.
         mj_runs = []
+        ratios = {}
         if not args.no_mujoco:
             for S in segs:
                 for integ in ("implicitfast", "RK4"):
+                    if integ == "RK4" and S > args.rk4_max:
+                        continue
                     mj = MjRun(case, S, integ)
-                    dt, cache = largest_stable_step(mj, ref, horizon, t_end, log, check_finer=S <= args.finer_max)
+                    long = S > args.finer_max
+                    dt, cache = largest_stable_step(mj, ref, horizon, t_end, log, check_finer=not long,
+                                                    ratio_hint=ratios.get(integ) if long else None)
+                    if dt is not None and not long:
+                        ratios[integ] = dt * mj.omega / (2.785 if integ == "RK4" else 2.0)
                     if dt is None:
                         log(f"    MuJoCo S = {S} {integ}: no stable step found")
                         continue
@@ -362,13 +396,24 @@ def main(argv=None):
                                 nv=int(mj.model.nv),
                                 note=f"nv {mj.model.nv}" + ("" if len(walls) >= args.repeat else
                                                             f"; timed {len(walls)}x" +
-                                                            ("" if mj.S <= args.finer_max else ", 4x-finer check skipped"))))
+                                                            ("" if mj.S <= args.finer_max else ", step from the shorter chain's ratio, 4x-finer check skipped"))))
         for e in fk:
             entries.append(dict(engine="flexkane", setting=f"{e['modes']} modes/dir, {e['label']}",
                                 modes=e["modes"], label=e["label"], defaults=e["label"] == "defaults",
                                 wall=min(e["walls"]) if e["walls"] else None, err=e["err"], note=e["note"]))
         results[key] = dict(case=case, horizon=horizon, entries=entries)
-    write_outputs(results, args, exe, mujoco.__version__, time.perf_counter() - t_start)
+    total = time.perf_counter() - t_start
+    for r in results.values():
+        r["invocation"] = dict(seconds=round(total), quick=args.quick, repeat=args.repeat, segments=segs,
+                               modes=modes, when=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
+    old = os.path.join(args.out, "pareto.json")
+    if args.merge and os.path.exists(old):
+        with open(old) as f:
+            prev = json.load(f)
+        for k, v in prev.items():
+            results.setdefault(k, v)
+        results = {k: results[k] for k in CASES if k in results}
+    write_outputs(results, args, exe, mujoco.__version__, total)
 
 
 def fmt_err(e):
@@ -382,8 +427,10 @@ def fmt_err(e):
 def write_outputs(results, args, exe, mj_version, total):
     os.makedirs(args.out, exist_ok=True)
     try:
-        ver = subprocess.run(["git", "-C", ROOT, "log", "-1", "--format=%h %s"], capture_output=True,
-                             text=True).stdout.strip()
+        # The repository the binary sits in (e.g. /work/main for /work/main/target/release/flexkane).
+        ver = subprocess.run(["git", "-C", os.path.dirname(exe), "log", "-1", "--format=%h (%cd)", "--date=short"],
+                             capture_output=True, text=True).stdout.strip() or "?"
+        ver += ", binary of " + time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(os.path.getmtime(exe)))
     except OSError:
         ver = "?"
     cpu = platform.processor() or platform.machine()
@@ -395,11 +442,11 @@ def write_outputs(results, args, exe, mj_version, total):
                     break
     except OSError:
         pass
-    md = [f"# Error vs wall time: MuJoCo lumped chains and flexkane on the paper robot",
+    md = ["# Error vs wall time: MuJoCo lumped chains and flexkane on the paper robot",
           "",
-          f"`python3 scripts/pareto.py{' --quick' if args.quick else ''}` (best of {args.repeat}, interleaved; "
-          f"{cpu}, {os.cpu_count()} cores; MuJoCo {mj_version}; flexkane binary `{os.path.relpath(exe, ROOT)}` "
-          f"built from `{ver}`; {total:.0f} s for the whole invocation).",
+          f"`python3 scripts/pareto.py {' '.join(sys.argv[1:])}` (interleaved timing rounds; "
+          f"{cpu}, {os.cpu_count()} cores; MuJoCo {mj_version}; flexkane binary `{exe}`, "
+          f"repository at {ver}).",
           "",
           "Error: worst deviation of link 2's tip deflection (y and z, each in % of its reference peak; "
           "a component with no peak, y in the brakes-on case, left out) from the converged reference "
@@ -410,7 +457,10 @@ def write_outputs(results, args, exe, mj_version, total):
         title = {"locked": "Brakes on (`paper_locked_g1`), 10 s",
                  "fall": f"The fall (`paper_fall_g1`), 10 s run, scored over [0, {r['horizon']:g}] s "
                          "(the reference's own refinements agree within 1 % of the peaks up to there)"}[key]
-        md += [f"## {title}", "", "| engine | setting | wall time for 10 s | error | note |", "| --- | --- | --- | --- | --- |"]
+        inv = r.get("invocation", {})
+        md += [f"## {title}", "",
+               f"Invocation: {inv.get('when', '?')}, {inv.get('seconds', '?')} s, MuJoCo segments "
+               f"{inv.get('segments', '?')}, flexkane modes {inv.get('modes', '?')}, best of {inv.get('repeat', '?')}.", "", "| engine | setting | wall time for 10 s | error | note |", "| --- | --- | --- | --- | --- |"]
         ents = sorted(r["entries"], key=lambda e: (e["engine"] != "MuJoCo", e["wall"] if e["wall"] else 1e9))
         for e in ents:
             wall = f"{e['wall']:.3g} s" if e["wall"] is not None else "–"
@@ -461,6 +511,8 @@ def plot(key, r, out):
         handles.append(Line2D([], [], ls="", marker=mk, color="k", mfc="none"))
         labels.append("flexkane defaults (no integrator options)" if f == "defaults" else f"flexkane {f}")
     ax.legend(handles, labels, fontsize=7, loc="best")
+    for lvl in (1.0, 2.0):
+        ax.axhline(lvl, color="tab:red", lw=0.8, ls="--" if lvl == 1 else ":")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("wall time for 10 s simulated [s]")

@@ -35,6 +35,12 @@ Run (pip install mujoco numpy pyyaml):
   python3 scripts/reference_chain.py --case paper_locked_g1
   python3 scripts/reference_chain.py --case soft_pendulum --segments 10,20,40
   python3 scripts/reference_chain.py --checks              # static sag and frequency checks
+  python3 scripts/reference_chain.py --case paper_locked_g1 --compare out/locked/states.csv
+
+Default segments 10, 20, 40 (the two 3-D falls 8, 16, 32). Raw runs are cached in
+out/reference_chain/ (sampled qpos), so regenerating the fixtures after a change of the output
+definitions takes seconds; a change of the chain itself runs everything again (about an hour of
+one core).
 """
 
 from __future__ import annotations
@@ -127,10 +133,12 @@ class Inertia:
         """Thin rod of line mass rho from p0 along unit a: no inertia about its own axis."""
         m = rho * length
         c = np.asarray(p0, float) + 0.5 * length * a
-        # MuJoCo needs a positive-definite inertia: 1e-8 of the transverse value about the axis
+        # MuJoCo needs a positive-definite inertia: 1e-8 of the transverse value (at least 1e-12 kg m^2) about the axis
         # (no physical effect at the reference's precision).
         it = m * length**2 / 12.0
-        return Inertia.at_com(m, c, it * (np.eye(3) - (1 - ROD_AXIAL) * np.outer(a, a)))
+        if ROD_AXIAL * it >= 1e-12:
+            return Inertia.at_com(m, c, it * (np.eye(3) - (1 - ROD_AXIAL) * np.outer(a, a)))
+        return Inertia.at_com(m, c, it * (np.eye(3) - np.outer(a, a)) + 1e-12 * np.outer(a, a))
 
     def __add__(self, o):
         return Inertia(self.m + o.m, self.h + o.h, self.io + o.io)
@@ -420,6 +428,7 @@ def build_mjcf(robot, segments, *, motors_locked=False, gravity=(0, 0, -9.81), i
             out.append("</body>")
             return "\n".join(out)
         S = nseg(ln)
+        info.links[ln] = None  # tree order (pre-order), as flexkane's columns
         L, a, o, rho = b.length, b.axis, b.origin, b.rho
         el = L / S
         # Piece k (0..S): spans [s_k, s_k + len_k] of the neutral axis; node k (1..S) at s_k.
@@ -484,11 +493,11 @@ PENDULUM = ("robots/soft_pendulum/soft_pendulum.urdf", "robots/soft_pendulum/sof
 CASES = {
     "paper_locked_g1": dict(robot=PAPER, locked=True, planar=(0, 1, 0), g=-9.81, t_end=10.0, v0={},
                             desc="paper robot, motors locked, released straight from rest, g = 9.81"),
-    "paper_locked_g01": dict(robot=PAPER, locked=True, planar=(0, 1, 0), g=-0.981, t_end=10.0, v0={},
+    "paper_locked_g01": dict(robot=PAPER, locked=True, dt_check_S=20, planar=(0, 1, 0), g=-0.981, t_end=10.0, v0={},
                              desc="paper robot, motors locked, released straight from rest, g = 0.981"),
-    "paper_fall_g1": dict(robot=PAPER, locked=False, dt_check_S=20, g=-9.81, t_end=10.0, v0={"joint1": 0.2},
+    "paper_fall_g1": dict(robot=PAPER, locked=False, segments=(8, 16, 32), dt_check_S=16, g=-9.81, t_end=10.0, v0={"joint1": 0.2},
                           desc="robots/paper/fall.yaml (motors free, joint1 0.2 rad/s), g = 9.81"),
-    "paper_fall_g01": dict(robot=PAPER, locked=False, dt_check_S=20, g=-0.981, t_end=10.0, v0={"joint1": 0.2},
+    "paper_fall_g01": dict(robot=PAPER, locked=False, segments=(8, 16, 32), dt_check_S=16, g=-0.981, t_end=10.0, v0={"joint1": 0.2},
                            desc="robots/paper/fall.yaml (motors free, joint1 0.2 rad/s), g = 0.981"),
     "soft_pendulum": dict(robot=PENDULUM, locked=False, planar=(0, 1, 0), g=-9.81, t_end=2.0, v0={},
                           desc="soft double pendulum released horizontal from rest, g = 9.81"),
@@ -535,12 +544,13 @@ def make_model(case, S, dt=None, integrator="RK4", planar=True):
 
 
 def columns_of(info):
+    """flexkane's order: motor angles, joint angles (tree order), then the tips per link."""
     cols = []
-    for jn, (motor, _) in info.joints.items():
-        cols.append(jn)
     for jn, (motor, _) in info.joints.items():
         if motor is not None:
             cols.append(jn + ".motor")
+    for jn, (motor, _) in info.joints.items():
+        cols.append(jn)
     for ln in info.links:
         cols += [f"tip.{ln}.x", f"tip.{ln}.y", f"tip.{ln}.z"]
     return cols
@@ -560,11 +570,11 @@ class Sampler:
     def __call__(self, data):
         out = []
         for adr_m, adr_s in self.jq:
-            out.append((data.qpos[adr_m] if adr_m is not None else 0.0) +
-                       (data.qpos[adr_s] if adr_s is not None else 0.0))
-        for adr_m, adr_s in self.jq:
             if adr_m is not None:
                 out.append(data.qpos[adr_m])
+        for adr_m, adr_s in self.jq:
+            out.append((data.qpos[adr_m] if adr_m is not None else 0.0) +
+                       (data.qpos[adr_s] if adr_s is not None else 0.0))
         for rid, tid, v in self.tips:
             Rr = data.xmat[rid].reshape(3, 3)
             Rt = data.xmat[tid].reshape(3, 3)
@@ -741,9 +751,10 @@ def run_case(case, segs=(10, 20, 40), dt_check=True, write=True):
     result["max_error_estimate"] = maxerr
     result["refinement_difference_pct_of_peak"] = diff
     if dt_check:
-        # At the finest S, or for the expensive 3-D cases at the middle one: with dt scaled as
-        # 1/S^2 (a fixed fraction of the stability limit), the step's error on the physical modes
-        # falls with S, so the middle S bounds the finest's.
+        # At the finest S, or at the middle one where the finest is expensive (the 3-D falls;
+        # paper_locked_g01, whose twin paper_locked_g1 checks its finest): with dt scaled as 1/S^2
+        # (a fixed fraction of the stability limit), the step's error on the physical modes falls
+        # with S, so the middle S bounds the finest's.
         Sc = c.get("dt_check_S", S3)
         yc = runs[Sc][0]
         dt0 = runs[Sc][1]["dt"]
@@ -777,7 +788,7 @@ def write_fixture(case, t, ext, err, cols, peak, tipcols, result):
 
 
 def print_summary(r):
-    print(f"  observed orders: " + ", ".join(f"{k} {v}" for k, v in r["observed_order"].items() if v is not None))
+    print("  observed orders: " + ", ".join(f"{k} {v}" for k, v in r["observed_order"].items() if v is not None))
     print(f"  agreement horizon (S{r['segments'][1]} vs S{r['segments'][2]} within 1 % of the peak): "
           f"{r['agreement_horizon_1pct']} s")
     for cn, d in r["refinement_difference_pct_of_peak"].items():
@@ -1019,8 +1030,10 @@ def write_readme():
          "interval. Halving the step changes the outputs far less than the refinement does (`dt_check`).",
          "The locked cases and the pendulum move in a plane by symmetry, so their out-of-plane hinges are",
          "left out (exact: the full 3-D chain gives the same numbers to 1e-14).", "",
-         "Each case is run at S, 2S, 4S = " + (", ".join(str(x) for x in R[cases[0]]["segments"]) if cases else "") +
-         " segments per flexible link and Richardson-extrapolated with the *observed* order",
+         "Each case is run at S, 2S, 4S segments per flexible link (10, 20, 40; the two 3-D falls 8, 16, 32:",
+         "their 40-segment chain has 166 coordinates, MuJoCo's mass matrix of a serial chain is dense, and",
+         "at a step of 2.4e-5 s it was too slow for the shared machine these were made on; `--segments`)",
+         "and Richardson-extrapolated with the *observed* order",
          "p = log2(max|y_S − y_2S| / max|y_2S − y_4S|) of every output (max over the window where the",
          "refinements agree within 1 %): y = y_4S + (y_4S − y_2S)/(2^p − 1). The reference's own error",
          "estimate is |y − y_4S|, the `err.` columns.", "",
@@ -1034,6 +1047,16 @@ def write_readme():
          "`<case>.json`: segments, steps, integrator, observed orders, the peak of every column, the error",
          "estimate's maximum per column over windows, the refinement differences in % of the peak, the dt",
          "check, the agreement horizon. `checks.json`: the sanity checks below.", "",
+         "Compare a flexkane run with a case (worst deviation per column in % of the reference's peak over",
+         "windows, beside the reference's own error estimate):", "",
+         "```",
+         "flexkane simulate robots/paper/paper.urdf --flex robots/paper/paper_flex.yaml --motors-locked \\",
+         "    --t-end 10 --dt 0.01 --out out/locked",
+         "python3 scripts/reference_chain.py --case paper_locked_g1 --compare out/locked/states.csv",
+         "```", "",
+         "The fall needs `initial: {v: {joint1: 0.2}}` (robots/paper/fall.yaml with `--t-end 10`), the one-tenth",
+         "gravity cases `--gravity 0,0,-0.981`, the pendulum",
+         "`flexkane simulate robots/soft_pendulum/soft_pendulum.urdf --flex robots/soft_pendulum/soft_pendulum_flex.yaml --t-end 2`.", "",
          "## Cases", "",
          "| case | what | duration | segments | RK4 steps [s] | coordinates | agreement horizon (1 % of peaks) |",
          "| --- | --- | --- | --- | --- | --- | --- |"]
@@ -1107,34 +1130,76 @@ def write_readme():
         f.write("\n".join(L) + "\n")
 
 
+def compare(case, states):
+    """Print a flexkane states.csv's deviation from the reference fixture of `case`: per column,
+    the worst |flexkane - reference| in % of the reference's peak over each window, beside the
+    reference's own error estimate (tip columns)."""
+    path = os.path.join(FIXTURES, case)
+    meta = json.load(open(path + ".json"))
+    ref_h = open(path + ".csv").readline().strip().split(",")
+    ref = np.loadtxt(path + ".csv", delimiter=",", skiprows=1)
+    fk_h = open(states).readline().strip().split(",")
+    fk = np.loadtxt(states, delimiter=",", skiprows=1, ndmin=2)
+    t = ref[:, 0]
+    t_fk = fk[:, 0]
+    windows = [w for w in (1.0, 1.5, 3.0) if w < meta["t_end"] - 1e-9] + [meta["t_end"]]
+    print(f"{states} against {path}.csv (agreement horizon of the reference: {meta['agreement_horizon_1pct']} s; "
+          f"flexkane ran to {t_fk[-1]:g} s)")
+    print(f"{'column':16s} {'peak':>10s} " + " ".join(f"{f'[0,{w:g}] s':>18s}" for w in windows))
+    for i, c in enumerate(ref_h):
+        if c == "t" or c.startswith("err.") or c not in fk_h:
+            continue
+        peak = meta["peak"].get(c, 0.0)
+        if peak <= 1e-9:
+            continue
+        cells = []
+        for w in windows:
+            m = t <= min(w, t_fk[-1]) + 1e-9
+            v = np.interp(t[m], t_fk, fk[:, fk_h.index(c)])
+            dev = 100 * np.max(np.abs(v - ref[m, i])) / peak
+            e = f"err.{c}"
+            est = f" ±{100 * np.max(ref[m, ref_h.index(e)]) / peak:.2g}" if e in ref_h else ""
+            cells.append(f"{dev:8.3f}{est:>6s} %" + ("*" if w > t_fk[-1] + 1e-9 else " "))
+        print(f"{c:16s} {peak:10.4g} " + " ".join(f"{x:>18s}" for x in cells))
+    print("(deviation in % of the reference's peak; ± the reference's own error estimate; * flexkane stopped earlier)")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--all", action="store_true", help="every case, fixtures and the summary")
     ap.add_argument("--case", action="append", choices=list(CASES), help="one case (repeatable)")
-    ap.add_argument("--segments", default="10,20,40", help="S,2S,4S (default 10,20,40)")
+    ap.add_argument("--segments", default=None, help="S,2S,4S (default: the case's, 10,20,40; the 3-D falls 8,16,32)")
     ap.add_argument("--no-dt-check", action="store_true", help="skip the dt/2 run at the finest S")
     ap.add_argument("--no-write", action="store_true", help="do not write fixtures")
     ap.add_argument("--fixtures", default=None, help="write the fixtures here (default tests/fixtures/reference)")
     ap.add_argument("--checks", action="store_true", help="static sag and frequency checks against flexkane "
                     "(FLEXKANE=path, default target/release/flexkane)")
+    ap.add_argument("--compare", metavar="STATES_CSV", help="with one --case: a flexkane states.csv's deviation "
+                    "from that case's fixture")
     ap.add_argument("--xml", metavar="CASE", help="print the MJCF of CASE at --segments' first S and exit")
     args = ap.parse_args(argv)
-    segs = tuple(int(s) for s in args.segments.split(","))
+    segs = tuple(int(s) for s in args.segments.split(",")) if args.segments else None
     if args.fixtures:
         global FIXTURES
         FIXTURES = os.path.abspath(args.fixtures)
     if args.xml:
         c = CASES[args.xml]
         robot = load_robot(os.path.join(ROOT, c["robot"][0]), os.path.join(ROOT, c["robot"][1]))
-        print(build_mjcf(robot, segs[0], motors_locked=c["locked"], gravity=(0, 0, c["g"]))[0])
+        print(build_mjcf(robot, (segs or (10,))[0], motors_locked=c["locked"], gravity=(0, 0, c["g"]))[0])
+        return
+    if args.compare:
+        if not args.case or len(args.case) != 1:
+            ap.error("--compare needs exactly one --case")
+        compare(args.case[0], args.compare)
         return
     cases = list(CASES) if args.all else (args.case or [])
     if not cases and not args.checks:
         ap.error("give --all, --case NAME or --checks")
     for case in cases:
-        run_case(case, segs, dt_check=not args.no_dt_check, write=not args.no_write)
+        run_case(case, segs or CASES[case].get("segments", (10, 20, 40)), dt_check=not args.no_dt_check,
+                 write=not args.no_write)
     if args.checks or args.all:
-        run_checks(segs)
+        run_checks(segs or (10, 20, 40))
     if cases or args.checks:
         write_readme()
 
