@@ -1,6 +1,7 @@
 //! Simulation: scenario files, torque inputs, the robot as an integrable system, and the run
 //! that turns them into outputs.
 
+pub mod api;
 pub mod collisions;
 pub mod inputs;
 pub mod job;
