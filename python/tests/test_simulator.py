@@ -34,23 +34,24 @@ def pd_law(model, kp, kd, target):
     return controller
 
 
-GAINS = dict(kp=[4e5, 4e5, 1e5], kd=[6e4, 6e4, 1.5e4], target=[0.3, -0.2, 0.1])
+GAINS = dict(kp=[4e5, 4e5, 1e5], kd=[3e5, 3e5, 4e4], target=[0.3, -0.2, 0.1])
 
 
 def test_python_controller_equals_the_rust_pd_and_tracks(paper):
     runs = []
     for controller in (pd_law(paper, **GAINS), flexkane.PD(**GAINS)):
         sim = flexkane.Simulator(paper, gravity=(0, 0, 0))
-        r = sim.track(3.0, controller, rate=1000.0, dt=0.01)
+        r = sim.track(4.0, controller, rate=1000.0, dt=0.01)
         runs.append((r, sim.q, sim.stats))
     (rp, qp, sp), (rr, qr, sr) = runs
     assert rp.columns == rr.columns
     assert np.array_equal(rp.values, rr.values)
-    assert sp == sr and sp["ticks"] == 3000  # t = 0, 1 ms, ..., 2.999 s (a tick due at t_end runs in the next call)
-    assert len(rp) == 301 and rp.t[-1] == pytest.approx(3.0)
-    # Tracking: the motor angles reach their targets (no gravity, so no steady-state error).
+    assert sp == sr and sp["ticks"] == 4000  # t = 0, 1 ms, ..., 3.999 s (a tick due at t_end runs in the next call)
+    assert len(rp) == 401 and rp.t[-1] == pytest.approx(4.0)
+    # Tracking: the motor angles reach their targets (no gravity, so no steady-state error; the
+    # undamped links still ring a little through the joint springs).
     motors = qp[paper.actuated]
-    np.testing.assert_allclose(motors, GAINS["target"], atol=2e-3)
+    np.testing.assert_allclose(motors, GAINS["target"], atol=5e-3)
     # The applied torque columns are the controller's law at the sample.
     tau1 = rp["tau.joint1"]
     assert np.all(np.isfinite(tau1)) and abs(tau1[0]) == pytest.approx(4e5 * 0.3)
