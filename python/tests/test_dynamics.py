@@ -38,14 +38,16 @@ def random_state(model, rng):
 def test_coordinates_equal_the_cli(cli_json, tmp_path, urdf, flex):
     model = flexkane.load(urdf, flex)
     check = cli_json("check", urdf, "--flex", flex, "--json")
-    assert model.coordinates == check["coordinates"] if "coordinates" in check else True
+    assert model.coordinates == check["coordinates"]
+    assert model.nq == check["dof"] == len(model.coordinates)
+    assert model.joints == [j["name"] for j in check["joints"]]
+    assert model.links == [b["name"] for b in check["links"]]
+    assert model.flexible_links == [b["name"] for b in check["flexible_links"]]
+    assert [model.coordinates[c] for c in model.joint_coordinates] == model.joints
     state = tmp_path / "s.json"
     state.write_text(json.dumps({"q": {}, "v": {}}))
     out = cli_json("dynamics", urdf, "--flex", flex, "--state", state)
     assert model.coordinates == out["coordinates"]
-    assert model.nq == len(out["coordinates"])
-    assert model.joints == [j for j in model.joints]
-    assert all(model.coordinates[c] == j for c, j in zip(model.joint_coordinates, model.joints))
 
 
 @pytest.mark.parametrize("urdf,flex", ROBOTS, ids=["paper", "ur5_flex"])
@@ -78,7 +80,9 @@ def test_dynamics_at_random_states_equal_the_cli(cli_json, tmp_path, urdf, flex)
         # Consistency inside the package: M·a = tau − bias, inverse ∘ forward = identity.
         m = flexkane.mass_matrix(model, data, q)
         np.testing.assert_allclose(m, m.T, rtol=0, atol=1e-12 * np.abs(m).max())
-        close(flexkane.inverse_dynamics(model, data, q, v, a), tau, rtol=1e-9)
+        # (to round-off of the largest term: the elastic and inertial forces cancel)
+        residual = flexkane.inverse_dynamics(model, data, q, v, a) - tau
+        assert np.abs(residual).max() <= 1e-9 * np.abs(m @ a).max()
 
 
 def test_natural_modes_equal_the_cli(cli_json):

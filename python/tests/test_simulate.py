@@ -48,8 +48,8 @@ def test_scenario_run_equals_the_cli_states_csv(cli, tmp_path):
     r, _ = assert_same_as_cli(
         cli, tmp_path, ROBOTS / "paper" / "fall.yaml", ["--t-end", "0.5"], t_end=0.5
     )
-    assert len(r) == 51 and r.t[-1] == 0.5
-    assert r["joint2"].shape == (51,)
+    assert len(r) == 101 and r.t[-1] == 0.5  # fall.yaml samples every 5 ms
+    assert r["joint2"].shape == (101,)
     assert r.summary["final_time"] == 0.5
 
 
@@ -105,7 +105,11 @@ def test_result_access():
     assert "energy.total" in r and "tip.link2.z" in r
     with pytest.raises(KeyError, match="no column"):
         r["nope"]
+
+
+def test_to_pandas():
     pd = pytest.importorskip("pandas")
+    r = flexkane.simulate(PAPER_URDF, flex=PAPER_FLEX, t_end=0.02, dt=0.01)
     df = r.to_pandas()
     assert isinstance(df, pd.DataFrame) and list(df.columns) == r.columns
     assert np.array_equal(df["joint2"].to_numpy(), r["joint2"])
@@ -126,7 +130,7 @@ def test_the_lock_is_released_during_simulate():
     try:
         time.sleep(0.01)
         t0 = time.perf_counter()
-        flexkane.simulate(ROBOTS / "paper" / "fall.yaml", t_end=2.0, integrator="dopri5")
+        flexkane.simulate(ROBOTS / "paper" / "fall.yaml", t_end=6.0)
         t1 = time.perf_counter()
     finally:
         stop.set()

@@ -134,14 +134,14 @@ def test_the_lock_is_released_during_advance_to(paper):
             ticks.append(time.perf_counter())
             time.sleep(0.001)
 
-    sim = flexkane.Simulator(paper, integrator="dopri5")
+    sim = flexkane.Simulator(paper)
     sim.reset(q={"joint2": -0.3})
     th = threading.Thread(target=count)
     th.start()
     try:
         time.sleep(0.01)
         t0 = time.perf_counter()
-        sim.advance_to(2.0)
+        sim.advance_to(6.0)
         t1 = time.perf_counter()
     finally:
         stop.set()
