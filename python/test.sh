@@ -15,6 +15,7 @@ else
     VENV=$CARGO_TARGET_DIR/pyenv
     [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
 fi
+export PATH="$VENV/bin:$PATH"   # the build backend runs the venv's maturin
 "$VENV/bin/python" --version
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "maturin>=1.5,<2" numpy pytest
 # The package, built as a user does (`pip install .`; the build backend is already installed).

@@ -4,8 +4,10 @@ The paper robot (14 coordinates, radau5 rtol 1e-6) held by a PD law at 1 kHz for
 ticks), once with the law in Python (NumPy, called with the lock at every tick) and once with
 the same law in Rust (`flexkane.PD`): both runs are bit-identical (same ticks, same states,
 same integrator steps), so the difference of their wall times divided by the ticks is the
-price of the Python call (GIL, NumPy arrays in and out, the user's arithmetic). Also the loop
-written in Python around `advance_to` (one call per tick).
+price of the Python call (GIL, NumPy arrays in and out, the user's arithmetic); the Simulator
+also times those calls from inside the loop (`summary["controller_time"]`), which is not blurred
+by the run-to-run noise of the integration on a shared machine. Also the loop written in Python
+around `advance_to` (one call per tick).
 
     python python/bench/controller_overhead.py [--repeat 7]
 """
@@ -49,7 +51,7 @@ def main():
             q, v = sim.q, sim.v
         return time.perf_counter() - t0
 
-    best = {"rust": np.inf, "python": np.inf, "loop": np.inf}
+    best = {"rust": np.inf, "python": np.inf, "loop": np.inf, "calls": np.inf}
     for _ in range(args.repeat):
         tr, rr, sr = run(flexkane.PD(**GAINS))
         tp, rp, sp = run(python_pd)
@@ -58,6 +60,7 @@ def main():
         best["rust"] = min(best["rust"], tr)
         best["python"] = min(best["python"], tp)
         best["loop"] = min(best["loop"], tl)
+        best["calls"] = min(best["calls"], rp.summary["controller_time"])
     ticks = sp["ticks"]
     per = {k: 1e6 * v / ticks for k, v in best.items()}
     print(f"paper robot, radau5, {ticks} ticks at {RATE:.0f} Hz, "
@@ -65,7 +68,9 @@ def main():
     print(f"  Rust PD (flexkane.PD):          {best['rust']:.3f} s  = {per['rust']:.1f} us/tick")
     print(f"  Python PD in Simulator.track:   {best['python']:.3f} s  = {per['python']:.1f} us/tick")
     print(f"  Python loop over advance_to:    {best['loop']:.3f} s  = {per['loop']:.1f} us/tick")
-    print(f"  Python controller overhead:     {per['python'] - per['rust']:.1f} us/tick")
+    print(f"  difference Python - Rust:       {per['python'] - per['rust']:.1f} us/tick")
+    print(f"  Python controller calls, timed inside the loop (lock, arrays in and out, the law): "
+          f"{per['calls']:.1f} us/tick")
 
 
 if __name__ == "__main__":

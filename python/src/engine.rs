@@ -9,8 +9,7 @@
 
 use flexkane::control::{ControlError, Controller, Measurement, RefSample, Reference, Sensing};
 use flexkane::sim::{
-    AdvanceStatus, ConstantTorque, ControlRate, ControlSpec, RobotSystem, Simulator,
-    SimulatorError,
+    AdvanceStatus, ConstantTorque, ControlRate, ControlSpec, RobotSystem, Simulator, SimulatorError,
 };
 use flexkane::Model;
 use flexkane_integrators::{Flow, IntegratorConfig, Stats};

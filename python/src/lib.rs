@@ -119,12 +119,16 @@ impl PyModel {
             for (k, v) in d.iter() {
                 let name: String = k.extract()?;
                 let x: f64 = v.extract()?;
-                let j = self.joint_names.iter().position(|n| *n == name).ok_or_else(|| {
-                    PyKeyError::new_err(format!(
-                        "tau: \"{name}\" is not a moving joint; joints are: {}",
-                        self.joint_names.join(", ")
-                    ))
-                })?;
+                let j = self
+                    .joint_names
+                    .iter()
+                    .position(|n| *n == name)
+                    .ok_or_else(|| {
+                        PyKeyError::new_err(format!(
+                            "tau: \"{name}\" is not a moving joint; joints are: {}",
+                            self.joint_names.join(", ")
+                        ))
+                    })?;
                 out[self.actuated[j]] += x;
             }
             return Ok(out);
@@ -294,7 +298,10 @@ impl PyModel {
         py: Python<'py>,
         values: &Bound<'py, PyDict>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(array1(py, &self.state_vector(Some(values.as_any()), "vector")?))
+        Ok(array1(
+            py,
+            &self.state_vector(Some(values.as_any()), "vector")?,
+        ))
     }
 
     /// A new workspace for the algorithms on this model.
@@ -380,7 +387,8 @@ fn forward_dynamics<'py>(
     read_vector(q, "q", &mut d.q)?;
     read_vector(v, "v", &mut d.v)?;
     read_vector(tau, "tau", &mut d.u)?;
-    let a = kane::forward_dynamics(&model.model, &mut d.data, &d.q, &d.v, &d.u).map_err(dyn_error)?;
+    let a =
+        kane::forward_dynamics(&model.model, &mut d.data, &d.q, &d.v, &d.u).map_err(dyn_error)?;
     Ok(array1(py, a))
 }
 
@@ -401,7 +409,8 @@ fn inverse_dynamics<'py>(
     read_vector(q, "q", &mut d.q)?;
     read_vector(v, "v", &mut d.v)?;
     read_vector(a, "a", &mut d.u)?;
-    let t = kane::inverse_dynamics(&model.model, &mut d.data, &d.q, &d.v, &d.u).map_err(dyn_error)?;
+    let t =
+        kane::inverse_dynamics(&model.model, &mut d.data, &d.q, &d.v, &d.u).map_err(dyn_error)?;
     Ok(array1(py, t))
 }
 
@@ -594,7 +603,12 @@ fn _simulate<'py>(
     let values = Array2::from_shape_vec((run.rows(), nc), run.values)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let files = run.files.iter().map(|f| f.display().to_string()).collect();
-    Ok((run.columns, values.into_pyarray(py), run.summary.to_string(), files))
+    Ok((
+        run.columns,
+        values.into_pyarray(py),
+        run.summary.to_string(),
+        files,
+    ))
 }
 
 /// A Rust PD law on the actuated coordinates: `tau_j = kp_j·(target_j − q[a_j]) − kd_j·v[a_j]`
@@ -650,6 +664,9 @@ struct PyLaw {
     f: Py<PyAny>,
     error: Option<PyErr>,
     n_joints: usize,
+    /// Wall time spent in the calls (taking the lock, arrays in and out, the callable) \[s\].
+    time: f64,
+    calls: usize,
 }
 
 impl engine::JointLaw for PyLaw {
@@ -664,6 +681,7 @@ impl engine::JointLaw for PyLaw {
         out: &mut [f64],
     ) -> Result<(), String> {
         let n = self.n_joints;
+        let start = std::time::Instant::now();
         let r: PyResult<()> = Python::with_gil(|py| {
             let qa = PyArray1::from_slice(py, q.as_slice());
             let va = PyArray1::from_slice(py, v.as_slice());
@@ -673,6 +691,8 @@ impl engine::JointLaw for PyLaw {
             out[..n].copy_from_slice(buf.as_slice());
             Ok(())
         });
+        self.time += start.elapsed().as_secs_f64();
+        self.calls += 1;
         r.map_err(|e| {
             let msg = e.to_string();
             self.error.get_or_insert(e);
@@ -794,7 +814,11 @@ impl PySimulator {
 
     /// Back to t = 0 at `q`, `v` (arrays of length nq or dicts {coordinate: value}; default 0).
     #[pyo3(signature = (q=None, v=None))]
-    fn reset(&mut self, q: Option<&Bound<'_, PyAny>>, v: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    fn reset(
+        &mut self,
+        q: Option<&Bound<'_, PyAny>>,
+        v: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
         let helper = PyModel {
             model: Arc::clone(&self.model),
             id: 0,
@@ -839,7 +863,12 @@ impl PySimulator {
     /// array or a dict {joint: value}; `None` is zero. The interpreter lock is released while
     /// integrating. Raises `SimulationError` (with the state reached) when the run fails.
     #[pyo3(signature = (t, tau=None))]
-    fn advance_to(&mut self, py: Python<'_>, t: f64, tau: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    fn advance_to(
+        &mut self,
+        py: Python<'_>,
+        t: f64,
+        tau: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
         if !(t.is_finite() && t >= self.state.t) {
             return Err(PyValueError::new_err(format!(
                 "advance_to: t = {t} must be finite and not before the current time {}",
@@ -878,7 +907,9 @@ impl PySimulator {
         dt: Option<f64>,
     ) -> PyResult<(Vec<String>, Bound<'py, PyArray2<f64>>, Bound<'py, PyDict>)> {
         if !(rate > 0.0 && rate.is_finite()) {
-            return Err(PyValueError::new_err(format!("rate must be positive, got {rate}")));
+            return Err(PyValueError::new_err(format!(
+                "rate must be positive, got {rate}"
+            )));
         }
         if !(t_end.is_finite() && t_end > self.state.t) {
             return Err(PyValueError::new_err(format!(
@@ -890,6 +921,7 @@ impl PySimulator {
         let dt = dt.unwrap_or(period);
         let nj = self.actuated.len();
         let mut rows = Vec::new();
+        let mut controller_time = None;
         let (stop, cause) = if let Ok(pd) = controller.downcast::<PyPd>() {
             let pd = pd.get().clone();
             if pd.kp.len() != nj {
@@ -902,14 +934,20 @@ impl PySimulator {
                 pd,
                 actuated: self.actuated.clone(),
             };
-            (self.run_law(py, &mut law, t_end, period, dt, &mut rows), None)
+            (
+                self.run_law(py, &mut law, t_end, period, dt, &mut rows),
+                None,
+            )
         } else if controller.is_callable() {
             let mut law = PyLaw {
                 f: controller.clone().unbind(),
                 error: None,
                 n_joints: nj,
+                time: 0.0,
+                calls: 0,
             };
             let stop = self.run_law(py, &mut law, t_end, period, dt, &mut rows);
+            controller_time = Some((law.time, law.calls));
             (stop, law.error.take())
         } else {
             return Err(PyTypeError::new_err(
@@ -931,6 +969,10 @@ impl PySimulator {
         reason.set_item("message", &stop.message)?;
         info.set_item("stop", reason)?;
         info.set_item("final_time", self.state.t)?;
+        if let Some((time, calls)) = controller_time {
+            info.set_item("controller_time", time)?;
+            info.set_item("controller_calls", calls)?;
+        }
         if !stop.completed() {
             let partial = (columns.clone(), values.clone(), info.clone())
                 .into_pyobject(py)?
@@ -968,8 +1010,10 @@ impl PySimulator {
             motors_locked: self.motors_locked,
         };
         let (actuated, state) = (&self.actuated, &mut self.state);
-        py.allow_threads(move || engine::track(&setup, state, t_end, law, period, dt, actuated, rows))
-            .map_err(|e| PyValueError::new_err(e.to_string()))
+        py.allow_threads(move || {
+            engine::track(&setup, state, t_end, law, period, dt, actuated, rows)
+        })
+        .map_err(|e| PyValueError::new_err(e.to_string()))
     }
 
     fn joint_forces(&self, tau: Option<&Bound<'_, PyAny>>) -> PyResult<DVector<f64>> {

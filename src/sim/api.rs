@@ -256,7 +256,11 @@ pub fn simulate(
     for r in 0..n_rows {
         values.extend(cols.iter().map(|c| c[r]));
     }
-    let files = if temp.is_some() { Vec::new() } else { result.files };
+    let files = if temp.is_some() {
+        Vec::new()
+    } else {
+        result.files
+    };
     Ok(SimulationRun {
         columns,
         values,
