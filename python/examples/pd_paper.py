@@ -31,8 +31,8 @@ def main():
     rigid_data = rigid.create_data()
     motors = np.array(model.actuated)
     target = np.array([0.6, -0.4, 0.3])
-    kp = np.array([2e5, 4e5, 1e5])  # N·m/rad on the link side of the gearbox
-    kd = np.array([4e4, 6e4, 1.5e4])  # N·m·s/rad
+    kp = np.array([1e6, 1e6, 2e5])  # N·m/rad on the link side of the gearbox
+    kd = np.array([5e5, 5e5, 5e4])  # N·m·s/rad
     zero = np.zeros(rigid.nq)
 
     def controller(t, q, v):
@@ -42,7 +42,7 @@ def main():
         return kp * (ref - qm) - kd * vm + gravity
 
     sim = flexkane.Simulator(model)  # radau5, rtol 1e-6
-    result = sim.track(4.0, controller, rate=1000.0, dt=0.005)
+    result = sim.track(5.0, controller, rate=1000.0, dt=0.005)
     data = model.create_data()
     tips = np.array(
         [flexkane.tip_deflections(model, data, row[1 : 1 + model.nq])["link2"] for row in result.values]
