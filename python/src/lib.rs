@@ -27,6 +27,15 @@ pub mod engine;
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
+/// One diagnostic for Python: (file, line, column, element, message, severity).
+type DiagnosticTuple = (String, Option<usize>, Option<usize>, String, String, String);
+/// Natural modes for Python: (frequencies \[Hz\], shapes nq × modes).
+type Modes<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
+/// A run for Python: (columns, values, summary JSON, files written).
+type SimulateOutput<'py> = (Vec<String>, Bound<'py, PyArray2<f64>>, String, Vec<String>);
+/// Tracked rows for Python: (columns, values, summary dict).
+type TrackOutput<'py> = (Vec<String>, Bound<'py, PyArray2<f64>>, Bound<'py, PyDict>);
+
 /// An instance of one of the package's Python exception classes (`flexkane._errors`), made by
 /// `make` from the class.
 fn raise<'py>(
@@ -52,7 +61,7 @@ fn load_error(py: Python<'_>, e: &RustLoadError) -> PyErr {
         "{n} error{}: the robot was not loaded",
         if n == 1 { "" } else { "s" }
     ));
-    let diags: Vec<(String, Option<usize>, Option<usize>, String, String, String)> = e
+    let diags: Vec<DiagnosticTuple> = e
         .diagnostics
         .iter()
         .map(|d| {
@@ -487,7 +496,7 @@ fn natural_modes<'py>(
     model: &PyModel,
     q: Option<&Bound<'py, PyAny>>,
     motors: &str,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<Modes<'py>> {
     let motors = match motors {
         "locked" => Motors::Locked,
         "free" => Motors::Free,
@@ -571,7 +580,7 @@ fn _simulate<'py>(
     out: Option<PathBuf>,
     plots: bool,
     package_paths: Vec<PathBuf>,
-) -> PyResult<(Vec<String>, Bound<'py, PyArray2<f64>>, String, Vec<String>)> {
+) -> PyResult<SimulateOutput<'py>> {
     let o = Overrides {
         flex,
         package_paths,
@@ -905,7 +914,7 @@ impl PySimulator {
         controller: &Bound<'py, PyAny>,
         rate: f64,
         dt: Option<f64>,
-    ) -> PyResult<(Vec<String>, Bound<'py, PyArray2<f64>>, Bound<'py, PyDict>)> {
+    ) -> PyResult<TrackOutput<'py>> {
         if !(rate > 0.0 && rate.is_finite()) {
             return Err(PyValueError::new_err(format!(
                 "rate must be positive, got {rate}"
