@@ -4,14 +4,15 @@
 //! 1 kHz rate and QP allocation), side by side; a third run adds ZVD input shaping of the
 //! reference for the lowest linearized mode. Prints tracking and residual-vibration metrics.
 //!
-//! Run: `cargo run --release --example track_paper`.
+//! Run: `cargo run --release --example track_paper [METHOD]` (integrator, default dopri5; e.g.
+//! `radau5`). Also prints the integrator counters (steps, f evaluations, Jacobians) per run.
 use std::path::Path;
 
 use flexkane::control::*;
 use flexkane::io::{load_robot, LoadOptions};
 use flexkane::sim::{ControlRate, ControlSpec, RobotSystem, Simulator};
 use flexkane::Model;
-use flexkane_integrators::{IntegratorConfig, Method, Tolerance};
+use flexkane_integrators::{IntegratorConfig, Method, Stats, Tolerance};
 use nalgebra::DVector;
 
 /// Start and goal link angles [rad], move start and duration [s], run length [s].
@@ -24,7 +25,7 @@ const T_END: f64 = 8.0;
 const OMEGA: f64 = 12.0;
 const ZETA: f64 = 1.0;
 
-fn run(model: &Model, which: &str) -> (TrackingMetrics, f64) {
+fn run(model: &Model, which: &str, method: Method) -> (TrackingMetrics, f64, Stats) {
     let nj = model.n_joints();
     let th0 = DVector::from_row_slice(&THETA0);
     let th1 = DVector::from_row_slice(&THETA1);
@@ -57,7 +58,7 @@ fn run(model: &Model, which: &str) -> (TrackingMetrics, f64) {
     .with_allocation(AllocationConfig::one_per_joint(model));
     let (q0, _) = static_equilibrium(model, &th0).unwrap();
     let v0 = DVector::zeros(model.dof());
-    let mut cfg = IntegratorConfig::new(Method::Dopri5);
+    let mut cfg = IntegratorConfig::new(method);
     cfg.common.rtol = 1e-7;
     cfg.common.atol = Tolerance::Scalar(1e-9);
     let mut sim = Simulator::with_control(RobotSystem::new(model), &cfg, &q0, &v0, spec).unwrap();
@@ -70,10 +71,21 @@ fn run(model: &Model, which: &str) -> (TrackingMetrics, f64) {
         "{which}: {:?}",
         r.status
     );
-    (sim.metrics().unwrap(), wall.elapsed().as_secs_f64())
+    (
+        sim.metrics().unwrap(),
+        wall.elapsed().as_secs_f64(),
+        *sim.stats(),
+    )
 }
 
 fn main() {
+    let method: Method = match std::env::args().nth(1) {
+        Some(name) => *Method::ALL
+            .iter()
+            .find(|m| m.name() == name)
+            .unwrap_or_else(|| panic!("unknown integrator {name} (see `flexkane integrators`)")),
+        None => Method::Dopri5,
+    };
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/paper");
     let opts = LoadOptions {
         flexibility: Some(dir.join("paper_flex.yaml")),
@@ -95,13 +107,13 @@ fn main() {
         "flexible feedforward",
         "flexible + ZVD",
     ] {
-        let (m, wall) = run(&model, which);
-        rows.push((which, m, wall));
+        let (m, wall, stats) = run(&model, which, method);
+        rows.push((which, m, wall, stats));
     }
     println!();
     println!("| controller | max abs e [rad] per joint | residual tip RMS [mm] link1, link2 | residual θ oscillation RMS [mrad] | residual θ error RMS [mrad] | max tip [mm] | QP | wall [s] |");
     println!("|---|---|---|---|---|---|---|---|");
-    for (which, m, wall) in &rows {
+    for (which, m, wall, _) in &rows {
         let f = |v: &[f64], s: f64| {
             v.iter()
                 .map(|x| format!("{:.3}", x * s))
@@ -116,6 +128,19 @@ fn main() {
             f(&m.residual_error_rms, 1e3),
             f(&m.max_tip_deflection, 1e3),
             m.qp_status
+        );
+    }
+    println!("\nintegrator {method:?} (rtol 1e-7, atol 1e-9):");
+    println!("| controller | steps (rejected) | f evals | Jacobians | LU | wall [s] |");
+    println!("|---|---|---|---|---|---|");
+    for (which, _, wall, s) in &rows {
+        println!(
+            "| {which} | {} ({}) | {} | {} | {} | {wall:.2} |",
+            s.steps(),
+            s.rejected_steps,
+            s.f_evals,
+            s.jacobian_evals,
+            s.factorizations
         );
     }
     let sum = |m: &TrackingMetrics| m.residual_tip_rms.iter().sum::<f64>();

@@ -82,6 +82,12 @@ pub enum SettingsError {
     /// The requested time span or output times are not usable.
     #[error("invalid time span: {0}")]
     TimeSpan(String),
+    /// Incremental stepping without a started session (never started, or closed by an error):
+    /// call `Driver::start` first.
+    #[error(
+        "the driver has no state to step from: call Driver::start first (again after a failure)"
+    )]
+    NotStarted,
 }
 
 /// An error raised while integrating. Each variant carries the time \[s\] where it happened.

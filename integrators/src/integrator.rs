@@ -217,7 +217,8 @@ impl Tolerances {
 ///
 /// Protocol: the driver calls [`init`](Integrator::init) once (allocate, store tolerances), then
 /// [`reset`](Integrator::reset) at the start of every run (cheap: no allocation, forget the
-/// history that is no longer valid), then repeatedly [`attempt_step`](Integrator::attempt_step).
+/// history that is no longer valid), then repeatedly [`attempt_step`](Integrator::attempt_step),
+/// with [`input_changed`](Integrator::input_changed) where a held input steps.
 /// An accepted attempt advances [`t`](Integrator::t) / [`y`](Integrator::y) to the step end;
 /// a rejected one leaves them unchanged.
 ///
@@ -243,6 +244,16 @@ pub trait Integrator {
         t: f64,
         y: &DVector<f64>,
     ) -> Result<(), IntegratorError>;
+    /// The right-hand side changed discontinuously at the current time (a zero-order-hold input
+    /// stepped, e.g. a controller tick) while the state is continuous. Refresh whatever was
+    /// cached of f(t, y) (FSAL stages, the acceleration of structural methods); keep step-size
+    /// history, Jacobian and factorization, which depend on the state only. Dense output of the
+    /// step before need not stay valid. The default restarts with [`reset`](Integrator::reset)
+    /// at the current state (correct for any method, but it drops the history and copies y).
+    fn input_changed(&mut self, sys: &mut SystemHandle<'_>) -> Result<(), IntegratorError> {
+        let (t, y) = (self.t(), self.y().clone());
+        self.reset(sys, t, &y)
+    }
     /// Attempts one step from the current state. Counters go into `sys.stats`.
     fn attempt_step(
         &mut self,

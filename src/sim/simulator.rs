@@ -4,9 +4,11 @@
 //! It owns the [`RobotSystem`], a [`Driver`] (any [`IntegratorConfig`]), the state `y = [q; v]`
 //! and optionally a control loop ([`ControlSpec`]): a [`Controller`] run at its own rate with a
 //! zero-order hold between ticks. At every tick the controller sees the reference and the
-//! measurement, the allocation QP turns its output into actuator efforts, and the integrator is
-//! re-run from the current state to the next tick (the driver restarts cleanly; the last step
-//! size is reused as the first guess). [`ControlRate::Continuous`] evaluates the controller
+//! measurement, the allocation QP turns its output into actuator efforts, and the integrator
+//! goes on to the next tick in one session across every tick and every advance: the driver
+//! keeps its step size, error history, Jacobian and factorization, and is only told that the
+//! held input stepped ([`Driver::input_changed`]); steps end exactly on the ticks.
+//! [`ControlRate::Continuous`] evaluates the controller
 //! inside every right-hand-side evaluation instead (no hold, efforts only saturated: no QP and no
 //! rate limits) — the idealized loop in which a perfect model tracks to the integration
 //! tolerance.
@@ -40,15 +42,14 @@ use std::rc::Rc;
 use std::sync::atomic::AtomicBool;
 
 use flexkane_integrators::{
-    Driver, Flow, IntegratorConfig, RunOptions, SampleKind, SettingsError, Stats, Status,
-    SystemHandle,
+    Driver, Flow, IntegratorConfig, SettingsError, Stats, Status, SystemHandle,
 };
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 use thiserror::Error;
 
 use super::inputs::TorqueInput;
-use super::system::RobotSystem;
+use super::system::{RobotSystem, SharedInput};
 use crate::control::{
     allocation::QpStatus, controller::Output, AllocationConfig, Allocator, ControlError,
     Controller, JointMap, Measurement, MetricsRecorder, RefSample, Reference, Sensing,
@@ -346,6 +347,10 @@ pub struct Simulator<'m> {
     stop: Option<&'m AtomicBool>,
     stats: Stats,
     output_times: Vec<f64>,
+    /// Start the driver again at the next advance (after an interruption by the sink).
+    restart: bool,
+    /// The state of the sample at which the sink stopped the last advance.
+    y_stop: DVector<f64>,
 }
 
 fn add_stats(a: &mut Stats, b: &Stats) {
@@ -412,6 +417,8 @@ impl<'m> Simulator<'m> {
             stop: None,
             stats: Stats::default(),
             output_times: Vec::new(),
+            restart: false,
+            y_stop: DVector::zeros(2 * n),
         })
     }
 
@@ -567,29 +574,46 @@ impl<'m> Simulator<'m> {
         self.control.as_ref().and_then(|c| c.borrow().error.clone())
     }
 
-    fn grid(&self, k: u64) -> f64 {
-        self.t_origin + k as f64 * self.sample_dt.unwrap_or(f64::INFINITY)
-    }
-
-    fn tick_time(&self, k: u64, period: f64) -> f64 {
-        self.t_origin + k as f64 * period
-    }
-
     /// Advance to `t_end` without a sample callback.
     pub fn advance_to(&mut self, t_end: f64) -> AdvanceResult {
         self.advance_to_with(t_end, &mut |_| Flow::Continue)
     }
 
     /// Advance to `t_end` \[s\], delivering samples to `sink` (which may stop the run).
+    ///
+    /// One integrator session runs across every call and every control tick: the step size,
+    /// the error history, the Jacobian and the factorization carry over, and the method is only
+    /// told, at each tick, that its held input stepped ([`Driver::input_changed`]). Steps end
+    /// exactly on the ticks (the input is discontinuous there). The driver starts again from the
+    /// current state only at the first advance, after a failure, and after an interruption by the
+    /// sink (the state is then the one of the sample that stopped it).
     pub fn advance_to_with(
         &mut self,
         t_end: f64,
         sink: &mut dyn FnMut(&SimSample<'_>) -> Flow,
     ) -> AdvanceResult {
         let n = self.model.dof();
-        let mut stats = Stats::default();
         let mut ticks = 0usize;
         let mut samples = 0usize;
+        let input = self.system.input();
+        let control = self.control.clone();
+        let mut ctx = SampleContext {
+            model: self.model,
+            input: &input,
+            control: control.as_ref(),
+            q: &mut self.q,
+            v: &mut self.v,
+            tau: &mut self.tau,
+            sample_dt: self.sample_dt,
+            t_origin: self.t_origin,
+            next_sample: &mut self.next_sample,
+            samples: &mut samples,
+            stopped_at: None,
+            y_stop: &mut self.y_stop,
+        };
+        let mut handle = SystemHandle::second_order(&mut self.system);
+        let driver = &mut self.driver;
+        let (t, y) = (&mut self.t, &mut self.y);
         let status = 'outer: loop {
             if !(t_end.is_finite()) {
                 break AdvanceStatus::Failed {
@@ -598,16 +622,18 @@ impl<'m> Simulator<'m> {
             }
             // Control tick at the current time.
             let mut seg_end = t_end;
-            if let Some(c) = self.control.clone() {
+            let mut ticked = false;
+            if let Some(c) = control.as_ref() {
                 let mut l = c.borrow_mut();
                 if !l.continuous {
                     let p = l.period;
-                    let tk = self.tick_time(self.next_tick, p);
-                    if self.t >= tk - 1e-9 * p {
-                        self.q.copy_from(&self.y.rows(0, n));
-                        self.v.copy_from(&self.y.rows(n, n));
-                        l.tick(self.t, &self.q, &self.v, true);
+                    let tk = self.t_origin + self.next_tick as f64 * p;
+                    if *t >= tk - 1e-9 * p {
+                        ctx.q.copy_from(&y.rows(0, n));
+                        ctx.v.copy_from(&y.rows(n, n));
+                        l.tick(*t, ctx.q, ctx.v, true);
                         ticks += 1;
+                        ticked = true;
                         self.next_tick += 1;
                         if let Some(e) = &l.error {
                             break 'outer AdvanceStatus::ControllerFailed {
@@ -615,139 +641,94 @@ impl<'m> Simulator<'m> {
                             };
                         }
                     }
-                    seg_end = seg_end.min(self.tick_time(self.next_tick, p));
+                    seg_end = seg_end.min(self.t_origin + self.next_tick as f64 * p);
                 } else if !self.started {
-                    self.q.copy_from(&self.y.rows(0, n));
-                    self.v.copy_from(&self.y.rows(n, n));
-                    l.tick(self.t, &self.q, &self.v, false);
+                    ctx.q.copy_from(&y.rows(0, n));
+                    ctx.v.copy_from(&y.rows(n, n));
+                    l.tick(*t, ctx.q, ctx.v, false);
                 }
             }
-            if self.t >= t_end && self.started {
+            // The integrator session: started once, told of each input step.
+            let restart = self.restart || !driver.is_started();
+            let begun = if restart {
+                driver.start(&mut handle, *t, y)
+            } else if ticked {
+                driver.input_changed(&mut handle)
+            } else {
+                Ok(())
+            };
+            if let Err(e) = begun {
+                break AdvanceStatus::Failed {
+                    message: e.to_string(),
+                };
+            }
+            self.restart = false;
+            if !self.started {
+                self.started = true;
+                if ctx.on_grid(*t) && ctx.deliver(*t, y, sink) == Flow::Stop {
+                    break AdvanceStatus::Interrupted;
+                }
+            }
+            if *t >= t_end {
+                // A tick due exactly at t_end runs at the start of the next advance.
                 break AdvanceStatus::Reached;
             }
-            // Sample times strictly inside the segment.
+            // Sample times in (t, seg_end]; one within rounding of seg_end is taken at seg_end.
             self.output_times.clear();
             if let Some(dt) = self.sample_dt {
-                let mut k = self.next_sample;
+                let mut k = *ctx.next_sample;
                 loop {
-                    let tg = self.grid(k);
+                    let tg = self.t_origin + k as f64 * dt;
                     if tg >= seg_end - 1e-9 * dt {
+                        if (tg - seg_end).abs() <= 1e-9 * dt {
+                            self.output_times.push(seg_end);
+                        }
                         break;
                     }
-                    if tg > self.t + 1e-9 * dt {
+                    if tg > *t + 1e-9 * dt {
                         self.output_times.push(tg);
                     }
                     k += 1;
                 }
             }
-            let mut opts = RunOptions {
-                output_times: std::mem::take(&mut self.output_times),
-                stop: self.stop,
-                ..Default::default()
-            };
-            let input = self.system.input();
-            let control = self.control.clone();
-            let model = self.model;
-            let (q, v, tau) = (&mut self.q, &mut self.v, &mut self.tau);
-            let sample_dt = self.sample_dt;
-            let (t_origin, started) = (self.t_origin, self.started);
-            let next_sample = &mut self.next_sample;
-            let result = {
-                let mut handle = SystemHandle::second_order(&mut self.system);
-                self.driver
-                    .run(&mut handle, self.t, &self.y, seg_end, &mut opts, &mut |s| {
-                        let Some(dt) = sample_dt else {
-                            return Flow::Continue;
-                        };
-                        let tg = t_origin + *next_sample as f64 * dt;
-                        let on_grid = (s.t - tg).abs() <= 1e-9 * dt;
-                        let deliver = match s.kind {
-                            SampleKind::Output => true,
-                            SampleKind::Final => on_grid,
-                            SampleKind::Initial => on_grid && !started,
-                            _ => false,
-                        };
-                        if !deliver {
-                            return Flow::Continue;
-                        }
-                        *next_sample += 1;
-                        samples += 1;
-                        q.copy_from(&s.y.rows(0, n));
-                        v.copy_from(&s.y.rows(n, n));
-                        input.borrow_mut().torques(s.t, q, v, tau);
-                        match &control {
-                            Some(c) => {
-                                let mut l = c.borrow_mut();
-                                let l = &mut *l;
-                                l.reference.sample(s.t, &mut l.sample_ref);
-                                l.metrics.record_sample(model, s.t, q, &l.sample_ref);
-                                let view = ControlView {
-                                    tick_time: l.tick_time,
-                                    reference: &l.sample_ref,
-                                    desired: &l.desired,
-                                    efforts: &l.efforts,
-                                    applied: &l.applied,
-                                    status: l.status,
-                                };
-                                sink(&SimSample {
-                                    t: s.t,
-                                    q,
-                                    v,
-                                    tau,
-                                    control: Some(view),
-                                })
-                            }
-                            None => sink(&SimSample {
-                                t: s.t,
-                                q,
-                                v,
-                                tau,
-                                control: None,
-                            }),
-                        }
-                    })
-            };
-            self.output_times = std::mem::take(&mut opts.output_times);
-            self.started = true;
+            let result = driver.advance_to(
+                &mut handle,
+                seg_end,
+                &self.output_times,
+                self.stop,
+                &mut |s| ctx.deliver(s.t, s.y, sink),
+            );
+            *t = driver.t();
+            y.copy_from(driver.y());
             match result {
-                Ok(summary) => {
-                    add_stats(&mut stats, &summary.stats);
-                    self.t = summary.t;
-                    self.y.copy_from(&summary.y);
-                    match summary.status {
-                        Status::Completed => {
-                            // Land exactly on the segment end.
-                            self.t = seg_end;
-                        }
-                        Status::Interrupted | Status::Event { .. } => {
-                            break AdvanceStatus::Interrupted
-                        }
-                        Status::Failed => {
-                            break AdvanceStatus::Failed {
-                                message: "integrator failed".into(),
-                            }
-                        }
+                Ok(Status::Completed) => {}
+                Ok(_) => {
+                    if let Some(ts) = ctx.stopped_at {
+                        // Stopped by the sink: the state is the sample's, and the driver, which
+                        // stepped beyond it, starts again from there.
+                        *t = ts;
+                        y.copy_from(ctx.y_stop);
+                        self.restart = true;
+                    }
+                    break AdvanceStatus::Interrupted;
+                }
+                Err(e) => {
+                    break AdvanceStatus::Failed {
+                        message: e.to_string(),
                     }
                 }
-                Err(failure) => {
-                    add_stats(&mut stats, &failure.partial.stats);
-                    self.t = failure.partial.t;
-                    self.y.copy_from(&failure.partial.y);
-                    break AdvanceStatus::Failed {
-                        message: failure.error.to_string(),
-                    };
-                }
             }
-            if let Some(e) = self.controller_error() {
+            if let Some(e) = control.as_ref().and_then(|c| c.borrow().error.clone()) {
                 break AdvanceStatus::ControllerFailed {
                     message: e.to_string(),
                 };
             }
-            if self.t >= t_end {
-                // A tick due exactly at t_end runs at the start of the next advance.
+            if *t >= t_end {
                 break AdvanceStatus::Reached;
             }
         };
+        let stats = handle.stats;
+        drop(handle);
         add_stats(&mut self.stats, &stats);
         AdvanceResult {
             status,
@@ -758,5 +739,84 @@ impl<'m> Simulator<'m> {
             ticks,
             samples,
         }
+    }
+}
+
+/// What delivering a sample needs: the buffers and the sample grid of a [`Simulator`].
+struct SampleContext<'a, 'm> {
+    model: &'m Model,
+    input: &'a SharedInput<'m>,
+    control: Option<&'a Rc<RefCell<ControlLoop<'m>>>>,
+    q: &'a mut DVector<f64>,
+    v: &'a mut DVector<f64>,
+    tau: &'a mut DVector<f64>,
+    sample_dt: Option<f64>,
+    t_origin: f64,
+    next_sample: &'a mut u64,
+    samples: &'a mut usize,
+    /// Time and state of the sample at which the sink stopped the run.
+    stopped_at: Option<f64>,
+    y_stop: &'a mut DVector<f64>,
+}
+
+impl SampleContext<'_, '_> {
+    /// Whether `t` is the next grid time (within rounding).
+    fn on_grid(&self, t: f64) -> bool {
+        self.sample_dt.is_some_and(|dt| {
+            let tg = self.t_origin + *self.next_sample as f64 * dt;
+            (t - tg).abs() <= 1e-9 * dt
+        })
+    }
+
+    /// Hands the sample at (t, y = [q; v]) to the sink, with the applied forces and the
+    /// control signals.
+    fn deliver(
+        &mut self,
+        t: f64,
+        y: &DVector<f64>,
+        sink: &mut dyn FnMut(&SimSample<'_>) -> Flow,
+    ) -> Flow {
+        let n = self.model.dof();
+        *self.next_sample += 1;
+        *self.samples += 1;
+        self.q.copy_from(&y.rows(0, n));
+        self.v.copy_from(&y.rows(n, n));
+        self.input.borrow_mut().torques(t, self.q, self.v, self.tau);
+        let flow = match self.control {
+            Some(c) => {
+                let mut l = c.borrow_mut();
+                let l = &mut *l;
+                l.reference.sample(t, &mut l.sample_ref);
+                l.metrics
+                    .record_sample(self.model, t, self.q, &l.sample_ref);
+                let view = ControlView {
+                    tick_time: l.tick_time,
+                    reference: &l.sample_ref,
+                    desired: &l.desired,
+                    efforts: &l.efforts,
+                    applied: &l.applied,
+                    status: l.status,
+                };
+                sink(&SimSample {
+                    t,
+                    q: self.q,
+                    v: self.v,
+                    tau: self.tau,
+                    control: Some(view),
+                })
+            }
+            None => sink(&SimSample {
+                t,
+                q: self.q,
+                v: self.v,
+                tau: self.tau,
+                control: None,
+            }),
+        };
+        if flow == Flow::Stop {
+            self.stopped_at = Some(t);
+            self.y_stop.copy_from(y);
+        }
+        flow
     }
 }

@@ -82,6 +82,10 @@ impl Integrator for Rk4 {
         Ok(())
     }
 
+    fn input_changed(&mut self, sys: &mut SystemHandle<'_>) -> Result<(), IntegratorError> {
+        sys.rhs(self.t, &self.y, &mut self.f)
+    }
+
     fn attempt_step(
         &mut self,
         sys: &mut SystemHandle<'_>,
@@ -238,6 +242,11 @@ impl Integrator for Dopri5 {
             r.fill(0.0);
         }
         Ok(())
+    }
+
+    fn input_changed(&mut self, sys: &mut SystemHandle<'_>) -> Result<(), IntegratorError> {
+        // The first stage is f at the step start (FSAL): evaluate it with the new input.
+        sys.rhs(self.t, &self.y, &mut self.k[0])
     }
 
     fn attempt_step(
@@ -402,6 +411,11 @@ impl Integrator for SymplecticEuler {
         self.t_prev = t;
         self.y.copy_from(y);
         self.y_prev.copy_from(y);
+        Ok(())
+    }
+
+    fn input_changed(&mut self, _sys: &mut SystemHandle<'_>) -> Result<(), IntegratorError> {
+        // Evaluates its acceleration at the step start anyway.
         Ok(())
     }
 

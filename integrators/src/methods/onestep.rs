@@ -229,6 +229,12 @@ impl Integrator for OneStepImplicit {
         Ok(())
     }
 
+    fn input_changed(&mut self, _sys: &mut SystemHandle<'_>) -> Result<(), IntegratorError> {
+        // f at the step start is evaluated again when needed; the Jacobian is kept.
+        self.f0_valid = false;
+        Ok(())
+    }
+
     fn attempt_step(
         &mut self,
         sys: &mut SystemHandle<'_>,

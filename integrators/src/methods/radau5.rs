@@ -460,6 +460,12 @@ impl Integrator for Radau5 {
         Ok(())
     }
 
+    fn input_changed(&mut self, sys: &mut SystemHandle<'_>) -> Result<(), IntegratorError> {
+        // f0 enters the error estimate; the Jacobian, the factorization, the step-size history
+        // and the extrapolated starting values are kept (Newton corrects the latter).
+        sys.rhs(self.t, &self.y, &mut self.f0)
+    }
+
     fn attempt_step(
         &mut self,
         sys: &mut SystemHandle<'_>,

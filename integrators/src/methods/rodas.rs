@@ -163,6 +163,13 @@ impl Integrator for Rodas {
         Ok(())
     }
 
+    fn input_changed(&mut self, sys: &mut SystemHandle<'_>) -> Result<(), IntegratorError> {
+        sys.rhs(self.t, &self.y, &mut self.f0)?;
+        // f_t (by differences in t) depends on the input: evaluate it again.
+        self.jac_current = false;
+        Ok(())
+    }
+
     fn attempt_step(
         &mut self,
         sys: &mut SystemHandle<'_>,

@@ -328,6 +328,12 @@ impl Integrator for GeneralizedAlphaFamily {
         Ok(())
     }
 
+    fn input_changed(&mut self, sys: &mut SystemHandle<'_>) -> Result<(), IntegratorError> {
+        // The acceleration jumps with the input: start again from the true one (as `reset`),
+        // keeping the tangents and the factorized iteration matrix.
+        sys.acceleration(self.t, &self.q, &self.v, &mut self.a)
+    }
+
     fn attempt_step(
         &mut self,
         sys: &mut SystemHandle<'_>,
