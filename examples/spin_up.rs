@@ -17,7 +17,7 @@
 //! Run: `cargo run --release --example spin_up`.
 use flexkane::kane::{self, Data};
 use flexkane::model::{Beam, BodySpec, Joint, ModelBuilder, RigidInertia};
-use flexkane::sim::{AdvanceStatus, Hold, RobotSystem, Simulator};
+use flexkane::sim::{Hold, RobotSystem, Simulator};
 use flexkane::Model;
 use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};
 use nalgebra::{DVector, Isometry3, Matrix3, Vector3};
@@ -115,9 +115,9 @@ fn spin_up(omega_s: f64, stiffening: bool) -> Outcome {
         }
         Flow::Continue
     });
-    if let AdvanceStatus::Failed { message } = &r.status {
+    if !r.status.is_completed() && r.status != flexkane::sim::StopReason::Interrupted {
         out.diverged_at.get_or_insert(r.t);
-        eprintln!("  (integration stopped: {message})");
+        eprintln!("  (integration stopped: {})", r.status);
     }
     out
 }

@@ -65,12 +65,7 @@ fn run(model: &Model, which: &str, method: Method) -> (TrackingMetrics, f64, Sta
     sim.set_sample_interval(0.005).unwrap();
     let wall = std::time::Instant::now();
     let r = sim.advance_to(T_END);
-    assert_eq!(
-        r.status,
-        flexkane::sim::AdvanceStatus::Reached,
-        "{which}: {:?}",
-        r.status
-    );
+    assert!(r.status.is_completed(), "{which}: {}", r.status);
     (
         sim.metrics().unwrap(),
         wall.elapsed().as_secs_f64(),

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use flexkane::control::*;
 use flexkane::io::{load_robot, LoadOptions};
-use flexkane::sim::{AdvanceStatus, ControlRate, ControlSpec, RobotSystem, Simulator};
+use flexkane::sim::{ControlRate, ControlSpec, RobotSystem, Simulator, StopReason};
 use flexkane::Model;
 use flexkane_integrators::{IntegratorConfig, Method, Tolerance};
 use nalgebra::DVector;
@@ -59,7 +59,7 @@ fn run(model: &Model, duration: f64) -> (TrackingMetrics, f64, Vec<f64>) {
         }
         flexkane_integrators::Flow::Continue
     });
-    assert_eq!(r.status, AdvanceStatus::Reached, "{:?}", r.status);
+    assert_eq!(r.status, StopReason::Completed, "{}", r.status);
     (sim.metrics().unwrap(), wall.elapsed().as_secs_f64(), peak)
 }
 

@@ -19,7 +19,7 @@ use std::path::Path;
 
 use flexkane::control::*;
 use flexkane::io::{load_robot, LoadOptions};
-use flexkane::sim::{AdvanceStatus, ControlRate, ControlSpec, RobotSystem, Simulator};
+use flexkane::sim::{ControlRate, ControlSpec, RobotSystem, Simulator, StopReason};
 use flexkane::Model;
 use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};
 use nalgebra::{DVector, Vector3};
@@ -76,7 +76,7 @@ fn computed_torque_with_a_perfect_model_tracks_to_the_integration_tolerance() {
         }
         Flow::Continue
     });
-    assert_eq!(r.status, AdvanceStatus::Reached);
+    assert_eq!(r.status, StopReason::Completed);
     assert!(early > 0.04, "initial error {early}");
     // e(t) ≈ 0.05·(1 + 20t)e^{−20t}: 3e-20 rad at t = 2.5 s, far below the tolerance; what is
     // left is the integration error (rtol 1e-10 on angles of O(1)).
@@ -118,7 +118,7 @@ fn zero_order_hold_error_shrinks_with_the_control_period() {
         )
         .unwrap();
         sim.set_sample_interval(0.01).unwrap();
-        assert_eq!(sim.advance_to(2.0).status, AdvanceStatus::Reached);
+        assert_eq!(sim.advance_to(2.0).status, StopReason::Completed);
         sim.metrics()
             .unwrap()
             .max_error
@@ -402,7 +402,7 @@ fn paper_residual(model: &Model, flexible: bool, shaper: &Shaper) -> TrackingMet
     sim.set_sample_interval(0.005).unwrap();
     assert_eq!(
         sim.advance_to(reference_end + 1.5).status,
-        AdvanceStatus::Reached
+        StopReason::Completed
     );
     sim.metrics().unwrap()
 }
@@ -434,4 +434,87 @@ fn flexible_feedforward_leaves_less_residual_vibration_than_rigid_computed_torqu
     // The spring feedforward also removes the static sag error that rigid CT leaves.
     assert!(flex.residual_error_rms[1] < 0.5 * rigid.residual_error_rms[1]);
     assert_eq!(flex.qp_failures, 0);
+}
+
+/// A controller that returns NaN for its second joint from t ≥ `from` \[s\], or an error.
+struct Faulty {
+    from: f64,
+    error: bool,
+}
+impl Controller for Faulty {
+    fn name(&self) -> &str {
+        "faulty"
+    }
+    fn compute(
+        &mut self,
+        t: f64,
+        _reference: &dyn Reference,
+        _sample: &RefSample,
+        _measurement: &Measurement,
+        out: &mut DVector<f64>,
+    ) -> Result<(), ControlError> {
+        out.fill(0.0);
+        if t >= self.from {
+            if self.error {
+                return Err(ControlError::Invalid {
+                    what: "state".into(),
+                    reason: "out of range".into(),
+                });
+            }
+            out[1] = f64::NAN;
+        }
+        Ok(())
+    }
+}
+
+/// A NaN or an error from the controller ends the advance as a controller failure naming the
+/// controller (and the joint for a NaN), at the failing tick, with the state before it finite.
+#[test]
+fn a_failing_or_nan_controller_is_a_controller_failure() {
+    let model = robot("paper.urdf", Some("paper_flex.yaml"));
+    let names = JointMap::new(&model).names;
+    for error in [false, true] {
+        for rate in [ControlRate::Period(1e-3), ControlRate::Continuous] {
+            let n = model.n_joints();
+            let reference = Quintic::new(DVector::zeros(n), DVector::zeros(n), 0.0, 1.0).unwrap();
+            let spec = ControlSpec::new(
+                Box::new(Faulty { from: 0.05, error }),
+                Box::new(reference),
+                Sensing::Motor,
+                rate,
+            );
+            let q0 = DVector::zeros(model.dof());
+            let mut sim = Simulator::with_control(
+                RobotSystem::new(&model),
+                &IntegratorConfig::new(Method::Radau5),
+                &q0,
+                &q0,
+                spec,
+            )
+            .unwrap();
+            let r = sim.advance_to(0.2);
+            let StopReason::ControllerFailure {
+                controller,
+                joint,
+                t,
+                message,
+            } = &r.status
+            else {
+                panic!("{rate:?}, error {error}: {}", r.status)
+            };
+            assert_eq!(controller, "faulty");
+            if error {
+                assert_eq!(joint, &None);
+                assert!(message.contains("out of range"), "{message}");
+            } else {
+                assert_eq!(joint.as_deref(), Some(names[1].as_str()), "{message}");
+            }
+            let t = t.unwrap();
+            assert!((0.05..0.06).contains(&t), "{rate:?}: failed at {t}");
+            assert!(r.t <= t + 1e-3 && r.t < 0.2, "{rate:?}: stopped at {}", r.t);
+            assert!(r.q.iter().chain(r.v.iter()).all(|x| x.is_finite()));
+            let json = serde_json::to_value(&r.status).unwrap();
+            assert_eq!(json["kind"], "controller_failure");
+        }
+    }
 }

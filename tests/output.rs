@@ -440,6 +440,8 @@ fn summary_round_trips_through_json() {
     s.final_time = 3.25;
     s.stop = StopReason::NonFinite {
         component: "link2.z1_dot".into(),
+        t: None,
+        message: None,
     };
     s.energy_drift = EnergyDrift::of_series([100.0, 100.001, 99.998]);
     s.extra.insert(

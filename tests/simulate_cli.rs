@@ -214,8 +214,14 @@ fn non_finite_acceleration_is_a_non_finite_stop() {
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
             .unwrap();
     assert_eq!(summary["stop"]["kind"], "non_finite", "{summary}");
+    // The coordinate by name, and the robot's message.
     let what = summary["stop"]["component"].as_str().unwrap();
-    assert!(what.contains("is not finite"), "{what}");
+    assert!(
+        what.starts_with("joint") || what.starts_with("link"),
+        "{what}"
+    );
+    let message = summary["stop"]["message"].as_str().unwrap();
+    assert!(message.contains("is not finite"), "{message}");
     let rows = std::fs::read_to_string(out_dir.join("states.csv")).unwrap();
     assert_eq!(rows.lines().count(), 1, "the header only");
     assert!(rows.starts_with("t,"), "{rows}");

@@ -15,6 +15,17 @@ pub enum SystemError {
     /// infinite; the message says which.
     #[error("{0}")]
     NonFinite(String),
+    /// A value the system was given or computed is NaN or infinite, at a known coordinate.
+    #[error("{quantity} of coordinate \"{name}\" is not finite")]
+    NonFiniteCoordinate {
+        /// What it is ("position", "speed", "acceleration", "generalized force").
+        quantity: &'static str,
+        /// Index of the coordinate (into q; a rate is index `dim + i` of y = [q; v] only in
+        /// the integrator's own `NonFinite`).
+        coordinate: usize,
+        /// Its name.
+        name: String,
+    },
     /// The mass matrix could not be factorized (not symmetric positive definite).
     #[error("mass matrix is not positive definite: {0}")]
     MassMatrix(String),

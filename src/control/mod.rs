@@ -92,6 +92,18 @@ pub enum ControlError {
     /// A dynamics evaluation failed.
     #[error("dynamics: {0}")]
     Dynamics(String),
+    /// The controller returned a NaN or infinite output.
+    #[error(
+        "controller \"{controller}\" returned a non-finite output for joint {joint} at t = {t} s"
+    )]
+    NonFiniteOutput {
+        /// Controller name.
+        controller: String,
+        /// The joint (or actuator) of the first non-finite entry.
+        joint: String,
+        /// Time of the tick \[s\].
+        t: f64,
+    },
 }
 
 /// The moving joints of a model in tree order, with their coordinate indices.

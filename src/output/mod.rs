@@ -50,9 +50,12 @@
 //!   `factorizations`, `newton_iterations` (counts).
 //! - `wall_time` \[s\] (the only field that differs between two identical runs), `final_time` \[s\]
 //!   (simulated time reached).
-//! - `stop` — `{ "kind": "completed" }`, `{ "kind": "integrator_failure", "message" }`,
-//!   `{ "kind": "non_finite", "component" }`, `{ "kind": "interrupted" }` or
-//!   `{ "kind": "collision", "link_a", "link_b", "depth" \[m\] }`.
+//! - `stop` — the same [`crate::sim::StopReason`] for every command: `{ "kind": "completed" }`,
+//!   `{ "kind": "interrupted" }`, `{ "kind": "collision", "link_a", "link_b", "depth" \[m\] }`,
+//!   `{ "kind": "controller_failure", "controller", "joint"?, "t"?, "message" }`,
+//!   `{ "kind": "non_finite", "component" (coordinate name, `_dot` for a rate), "t"?, "message"? }`
+//!   or `{ "kind": "integrator_failure", "cause" (step_size_underflow, newton_failure,
+//!   max_steps, mass_matrix, invalid_state, system, settings), "t"?, "message" }`.
 //! - `energy_drift` — for undamped, unforced runs: `initial` and `final` total energy \[J\],
 //!   `max_abs_drift` = max |E(t) − E(0)| over the samples \[J\], `max_rel_drift` = that over |E(0)|
 //!   [-] (null when E(0) = 0); null otherwise.

@@ -7,15 +7,16 @@ pub mod job;
 pub mod run;
 pub mod scenario;
 pub mod simulator;
+pub mod status;
 pub mod sweep;
 pub mod system;
 pub mod track;
 
 pub use inputs::{actuated_coordinate, ConstantTorque, TorqueInput, TorqueSeries, ZeroTorque};
-pub use run::{run, run_sampled, run_with_driver, RunReport, SampleView, StopReason};
+pub use run::{run, run_sampled, run_with_driver, RunReport, SampleView};
 pub use scenario::{Scenario, ScenarioError};
 pub use simulator::{
-    AdvanceResult, AdvanceStatus, ControlRate, ControlSpec, ControlView, SimSample, Simulator,
-    SimulatorError,
+    AdvanceResult, ControlRate, ControlSpec, ControlView, SimSample, Simulator, SimulatorError,
 };
+pub use status::{FailureCause, StopReason};
 pub use system::{Hold, Motion, RobotSystem, SharedInput};

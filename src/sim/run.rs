@@ -8,8 +8,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use flexkane_integrators::{
-    build, Driver, Flow, IntegratorConfig, IntegratorError, RunOptions, SampleKind, Stats, Status,
-    SystemError, SystemHandle,
+    build, Driver, Flow, IntegratorConfig, RunOptions, SampleKind, Stats, Status, SystemHandle,
 };
 use nalgebra::DVector;
 use serde::Serialize;
@@ -17,66 +16,7 @@ use serde::Serialize;
 use super::system::RobotSystem;
 use crate::kane::{self, Data};
 
-/// Why a run ended. Serialized with a `kind` tag: `{ "kind": "non_finite", "component": "…" }`.
-#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum StopReason {
-    /// The requested end time was reached.
-    Completed,
-    /// The integrator gave up (step-size underflow, Newton divergence, too many steps, …).
-    IntegratorFailure {
-        /// The integrator's message (it carries the time).
-        message: String,
-    },
-    /// A state component became NaN or infinite.
-    NonFinite {
-        /// Which one and when (the integrator's message).
-        component: String,
-    },
-    /// The user interrupted the run (Ctrl-C) or the sample sink stopped it.
-    Interrupted,
-    /// A terminal event stopped the run.
-    Event {
-        /// Index of the event.
-        index: usize,
-    },
-    /// A collision stopped the run (`stop_on_collision`).
-    Collision {
-        /// First link of the colliding pair.
-        link_a: String,
-        /// Second link (or obstacle) of the pair.
-        link_b: String,
-        /// Penetration depth \[m\].
-        depth: f64,
-    },
-}
-
-impl std::fmt::Display for StopReason {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            StopReason::Completed => write!(f, "completed"),
-            StopReason::IntegratorFailure { message } => write!(f, "integrator failure: {message}"),
-            StopReason::NonFinite { component } => write!(f, "non-finite state: {component}"),
-            StopReason::Interrupted => write!(f, "interrupted"),
-            StopReason::Event { index } => write!(f, "terminal event {index}"),
-            StopReason::Collision {
-                link_a,
-                link_b,
-                depth,
-            } => write!(
-                f,
-                "collision of {link_a} and {link_b} (depth {depth:.3e} m)"
-            ),
-        }
-    }
-}
-
-impl StopReason {
-    /// True for [`StopReason::Completed`].
-    pub fn is_completed(&self) -> bool {
-        matches!(self, StopReason::Completed)
-    }
-}
+pub use super::status::StopReason;
 
 /// What a run computed, besides the samples already delivered.
 #[derive(Clone, Debug, Serialize)]
@@ -244,28 +184,15 @@ fn run_driver(
                 Status::Interrupted => StopReason::Interrupted,
                 Status::Event { index, .. } => StopReason::Event { index },
                 Status::Failed => StopReason::IntegratorFailure {
+                    cause: super::status::FailureCause::System,
+                    t: Some(summary.t),
                     message: "failed".into(),
                 },
             };
             (summary.t, stop, summary.stats)
         }
         Err(failure) => {
-            let message = failure.error.to_string();
-            // A NaN/inf state, found by the integrator or by the robot's own check of its
-            // inputs and acceleration.
-            let non_finite = matches!(
-                &failure.error,
-                IntegratorError::NonFinite { .. }
-                    | IntegratorError::System {
-                        error: SystemError::NonFinite(_),
-                        ..
-                    }
-            );
-            let stop = if non_finite {
-                StopReason::NonFinite { component: message }
-            } else {
-                StopReason::IntegratorFailure { message }
-            };
+            let stop = StopReason::from_integrator_error(&failure.error, &model.coordinates.names);
             (failure.partial.t, stop, failure.partial.stats)
         }
     };

@@ -14,7 +14,9 @@
 //! tolerance.
 //!
 //! Samples go to a per-sample callback on an exact time grid. A failed step ends the advance
-//! with what was computed (the state reached, statistics) and why ([`AdvanceStatus`]).
+//! with what was computed (the state reached, statistics) and why ([`StopReason`]: a
+//! controller that fails or returns NaN gives [`StopReason::ControllerFailure`] naming the
+//! controller and the joint).
 //!
 //! ```no_run
 //! # use flexkane::sim::{Simulator, RobotSystem, ControlSpec, ControlRate};
@@ -32,7 +34,7 @@
 //! let mut sim = Simulator::with_control(RobotSystem::new(model), &config, &q0, &q0.clone(), spec)?;
 //! sim.set_sample_interval(0.01)?;
 //! let result = sim.advance_to(4.0);
-//! println!("{:?} at t = {}", result.status, result.t);
+//! println!("{} at t = {}", result.status, result.t);
 //! println!("{:?}", sim.metrics());
 //! # Ok(()) }
 //! ```
@@ -49,6 +51,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 use super::inputs::TorqueInput;
+use super::status::StopReason;
 use super::system::{RobotSystem, SharedInput};
 use crate::control::{
     allocation::QpStatus, controller::Output, AllocationConfig, Allocator, ControlError,
@@ -167,31 +170,11 @@ pub struct SimSample<'a> {
     pub control: Option<ControlView<'a>>,
 }
 
-/// How an advance ended.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum AdvanceStatus {
-    /// The requested time was reached.
-    Reached,
-    /// Stopped by the sample callback or the stop flag.
-    Interrupted,
-    /// The integrator failed (message names the time).
-    Failed {
-        /// The integrator's message.
-        message: String,
-    },
-    /// The controller failed.
-    ControllerFailed {
-        /// The controller's message.
-        message: String,
-    },
-}
-
 /// What an advance computed.
 #[derive(Clone, Debug, Serialize)]
 pub struct AdvanceResult {
-    /// How it ended.
-    pub status: AdvanceStatus,
+    /// How it ended: [`StopReason::Completed`] when `t_end` was reached.
+    pub status: StopReason,
     /// Time reached \[s\].
     pub t: f64,
     /// Coordinates reached.
@@ -230,6 +213,10 @@ struct ControlLoop<'m> {
     first: bool,
     metrics: MetricsRecorder,
     error: Option<ControlError>,
+    /// Time of the tick that failed \[s\].
+    error_t: Option<f64>,
+    /// Actuator names (allocation order).
+    actuator_names: Vec<String>,
     /// `B⁺` (n_actuators × n_joints).
     split: DMatrix<f64>,
     scratch: DVector<f64>,
@@ -244,6 +231,17 @@ fn saturate(u: &mut DVector<f64>, limits: &[Option<f64>]) {
 }
 
 impl<'m> ControlLoop<'m> {
+    /// What a failed tick holds: zero at a periodic tick (the advance stops there), NaN in
+    /// continuous mode, so that the dynamics evaluation inside the step fails at once and the
+    /// advance ends there too (reported as the controller failure).
+    fn poison(&self) -> f64 {
+        if self.continuous {
+            f64::NAN
+        } else {
+            0.0
+        }
+    }
+
     /// Run the controller at (t, q, v) and set the held generalized forces.
     fn tick(&mut self, t: f64, q: &DVector<f64>, v: &DVector<f64>, record: bool) {
         self.meas.update(self.model, &self.map, t, q, v);
@@ -258,7 +256,24 @@ impl<'m> ControlLoop<'m> {
             if self.error.is_none() {
                 self.error = Some(e);
             }
-            self.desired.fill(0.0);
+            self.desired.fill(self.poison());
+        }
+        if let Some(i) = self.desired.iter().position(|x| !x.is_finite()) {
+            if self.error.is_none() {
+                let joint = match self.controller.output() {
+                    Output::ActuatorEfforts => self.actuator_names.get(i),
+                    _ => self.map.names.get(i),
+                };
+                self.error = Some(ControlError::NonFiniteOutput {
+                    controller: self.controller.name().to_string(),
+                    joint: joint.cloned().unwrap_or_else(|| format!("#{i}")),
+                    t,
+                });
+            }
+            self.desired.fill(self.poison());
+        }
+        if self.error.is_some() && self.error_t.is_none() {
+            self.error_t = Some(t);
         }
         let nj = self.desired_joints.len();
         self.desired_joints.copy_from(&self.desired.rows(0, nj));
@@ -311,6 +326,13 @@ impl<'m> ControlLoop<'m> {
                 &self.efforts_limits,
             );
         }
+    }
+}
+
+impl ControlLoop<'_> {
+    /// The controller-failure status for `e`.
+    fn failure(&self, e: &ControlError) -> StopReason {
+        StopReason::controller_failure(self.controller.name(), e, self.error_t)
     }
 }
 
@@ -508,8 +530,10 @@ impl<'m> Simulator<'m> {
             status: QpStatus::Skipped,
             tick_time: f64::NAN,
             first: true,
-            metrics: MetricsRecorder::new(model, motion_end, names),
+            metrics: MetricsRecorder::new(model, motion_end, names.clone()),
             error: None,
+            error_t: None,
+            actuator_names: names,
             split,
             scratch: DVector::zeros(n_act),
             map,
@@ -597,6 +621,7 @@ impl<'m> Simulator<'m> {
         let mut samples = 0usize;
         let input = self.system.input();
         let control = self.control.clone();
+        let names = &self.model.coordinates.names;
         let mut ctx = SampleContext {
             model: self.model,
             input: &input,
@@ -616,7 +641,9 @@ impl<'m> Simulator<'m> {
         let (t, y) = (&mut self.t, &mut self.y);
         let status = 'outer: loop {
             if !(t_end.is_finite()) {
-                break AdvanceStatus::Failed {
+                break StopReason::IntegratorFailure {
+                    cause: super::status::FailureCause::Settings,
+                    t: Some(*t),
                     message: format!("invalid end time {t_end}"),
                 };
             }
@@ -636,9 +663,7 @@ impl<'m> Simulator<'m> {
                         ticked = true;
                         self.next_tick += 1;
                         if let Some(e) = &l.error {
-                            break 'outer AdvanceStatus::ControllerFailed {
-                                message: e.to_string(),
-                            };
+                            break 'outer l.failure(e);
                         }
                     }
                     seg_end = seg_end.min(self.t_origin + self.next_tick as f64 * p);
@@ -658,20 +683,18 @@ impl<'m> Simulator<'m> {
                 Ok(())
             };
             if let Err(e) = begun {
-                break AdvanceStatus::Failed {
-                    message: e.to_string(),
-                };
+                break fail_status(&e, control.as_ref(), names);
             }
             self.restart = false;
             if !self.started {
                 self.started = true;
                 if ctx.on_grid(*t) && ctx.deliver(*t, y, sink) == Flow::Stop {
-                    break AdvanceStatus::Interrupted;
+                    break StopReason::Interrupted;
                 }
             }
             if *t >= t_end {
                 // A tick due exactly at t_end runs at the start of the next advance.
-                break AdvanceStatus::Reached;
+                break StopReason::Completed;
             }
             // Sample times in (t, seg_end]; one within rounding of seg_end is taken at seg_end.
             self.output_times.clear();
@@ -710,21 +733,18 @@ impl<'m> Simulator<'m> {
                         y.copy_from(ctx.y_stop);
                         self.restart = true;
                     }
-                    break AdvanceStatus::Interrupted;
+                    break StopReason::Interrupted;
                 }
-                Err(e) => {
-                    break AdvanceStatus::Failed {
-                        message: e.to_string(),
-                    }
-                }
+                Err(e) => break fail_status(&e, control.as_ref(), names),
             }
-            if let Some(e) = control.as_ref().and_then(|c| c.borrow().error.clone()) {
-                break AdvanceStatus::ControllerFailed {
-                    message: e.to_string(),
-                };
+            if let Some(c) = control.as_ref() {
+                let l = c.borrow();
+                if let Some(e) = &l.error {
+                    break l.failure(e);
+                }
             }
             if *t >= t_end {
-                break AdvanceStatus::Reached;
+                break StopReason::Completed;
             }
         };
         let stats = handle.stats;
@@ -740,6 +760,22 @@ impl<'m> Simulator<'m> {
             samples,
         }
     }
+}
+
+/// The status of an advance that ended on an integrator error: a controller failure when the
+/// controller failed first (its NaN reached the dynamics in continuous mode), else the error's.
+fn fail_status(
+    e: &flexkane_integrators::IntegratorError,
+    control: Option<&Rc<RefCell<ControlLoop<'_>>>>,
+    names: &[String],
+) -> StopReason {
+    if let Some(c) = control {
+        let l = c.borrow();
+        if let Some(ce) = &l.error {
+            return l.failure(ce);
+        }
+    }
+    StopReason::from_integrator_error(e, names)
 }
 
 /// What delivering a sample needs: the buffers and the sample grid of a [`Simulator`].

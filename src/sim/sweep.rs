@@ -815,18 +815,7 @@ impl Sweep {
 
 /// The `stop` and `stop_detail` cells of a stop reason.
 fn stop_texts(s: &StopReason) -> (&'static str, String) {
-    match s {
-        StopReason::Completed => ("completed", String::new()),
-        StopReason::IntegratorFailure { message } => ("integrator_failure", message.clone()),
-        StopReason::NonFinite { component } => ("non_finite", component.clone()),
-        StopReason::Interrupted => ("interrupted", String::new()),
-        StopReason::Event { index } => ("event", index.to_string()),
-        StopReason::Collision {
-            link_a,
-            link_b,
-            depth,
-        } => ("collision", format!("{link_a}/{link_b} depth {depth:e} m")),
-    }
+    (s.kind(), s.detail())
 }
 
 /// Options of [`Sweep::execute`].

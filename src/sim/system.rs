@@ -142,13 +142,14 @@ impl<'m> RobotSystem<'m> {
         }
     }
 
-    fn finite(&self, what: &str, x: &DVector<f64>) -> Result<(), SystemError> {
+    fn finite(&self, what: &'static str, x: &DVector<f64>) -> Result<(), SystemError> {
         match x.iter().position(|v| !v.is_finite()) {
             None => Ok(()),
-            Some(i) => Err(SystemError::NonFinite(format!(
-                "{what} of coordinate \"{}\" is not finite",
-                self.model.coordinates.names[i]
-            ))),
+            Some(i) => Err(SystemError::NonFiniteCoordinate {
+                quantity: what,
+                coordinate: i,
+                name: self.model.coordinates.names[i].clone(),
+            }),
         }
     }
 }

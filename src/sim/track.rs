@@ -553,20 +553,7 @@ pub fn run_tracking(
     summary.final_time = result.t;
     summary.wall_time = wall_time;
     summary.max_tip = max_tip;
-    summary.stop = match &result.status {
-        super::simulator::AdvanceStatus::Reached => super::StopReason::Completed,
-        super::simulator::AdvanceStatus::Interrupted => super::StopReason::Interrupted,
-        super::simulator::AdvanceStatus::Failed { message } => {
-            super::StopReason::IntegratorFailure {
-                message: message.clone(),
-            }
-        }
-        super::simulator::AdvanceStatus::ControllerFailed { message } => {
-            super::StopReason::IntegratorFailure {
-                message: format!("controller: {message}"),
-            }
-        }
-    };
+    summary.stop = result.status.clone();
     let mut exceeded = Vec::new();
     if let (Some(m), Some(th)) = (&metrics, &s.thresholds) {
         let check = |name: &str,

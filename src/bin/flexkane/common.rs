@@ -9,6 +9,24 @@ use flexkane::io::{load_robot, LoadError, LoadOptions, LoadedRobot};
 /// Exit code for invalid input files.
 pub const EXIT_INVALID: u8 = 3;
 
+/// Exit code of a run that stopped early (integrator failure, non-finite state, Ctrl-C,
+/// collision with `stop_on_collision`).
+pub const EXIT_RUN_FAILED: u8 = 4;
+
+/// Exit code of a run whose controller failed or returned a non-finite output.
+pub const EXIT_CONTROLLER_FAILED: u8 = 6;
+
+/// The exit code of a run's stop status, the same for every command: `None` when it completed,
+/// [`EXIT_CONTROLLER_FAILED`] for a controller failure, [`EXIT_RUN_FAILED`] for any other early
+/// stop.
+pub fn stop_exit_code(stop: &flexkane::sim::StopReason) -> Option<u8> {
+    match stop {
+        flexkane::sim::StopReason::Completed => None,
+        flexkane::sim::StopReason::ControllerFailure { .. } => Some(EXIT_CONTROLLER_FAILED),
+        _ => Some(EXIT_RUN_FAILED),
+    }
+}
+
 /// The robot to load: a URDF, an optional flexibility overlay and package paths.
 #[derive(Debug, Clone, Args)]
 pub struct RobotArgs {

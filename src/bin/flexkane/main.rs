@@ -26,7 +26,9 @@ Exit codes:
   4  a simulation stopped early (integrator failure, non-finite state, Ctrl-C,
      a collision with stop_on_collision); the rows computed so far are kept and
      summary.json says why
-  5  `track`: a threshold of the scenario was exceeded";
+  5  `track`: a threshold of the scenario was exceeded
+  6  the controller failed or returned a non-finite output (stop kind
+     controller_failure in summary.json; rows so far are kept)";
 
 /// Simulate robots with flexible links and flexible joints (Kane's method, assumed modes).
 #[derive(Debug, Parser)]

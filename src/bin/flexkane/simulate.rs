@@ -13,8 +13,7 @@ use serde_json::{json, Map, Value};
 use crate::common::{report_load_error, EXIT_INVALID};
 use crate::dynamics::parse_vec3;
 
-/// Exit code of a run that stopped early (integrator failure, non-finite state, Ctrl-C).
-pub const EXIT_RUN_FAILED: u8 = 4;
+pub use crate::common::EXIT_RUN_FAILED;
 
 /// Arguments of `flexkane simulate`.
 #[derive(Debug, Args)]
@@ -218,15 +217,20 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
             for f in &r.files {
                 println!("wrote {}", f.display());
             }
-            let rigid_ok = r.rigid.as_ref().is_none_or(|x| x.stop.is_completed());
-            if r.completed() && rigid_ok {
-                ExitCode::SUCCESS
-            } else {
-                eprintln!(
-                    "the run stopped early at t = {} s: {} (rows so far are kept)",
-                    s.final_time, s.stop
-                );
-                ExitCode::from(EXIT_RUN_FAILED)
+            let code = crate::common::stop_exit_code(&s.stop).or_else(|| {
+                r.rigid
+                    .as_ref()
+                    .and_then(|x| crate::common::stop_exit_code(&x.stop))
+            });
+            match code {
+                None => ExitCode::SUCCESS,
+                Some(code) => {
+                    eprintln!(
+                        "the run stopped early at t = {} s: {} (rows so far are kept)",
+                        s.final_time, s.stop
+                    );
+                    ExitCode::from(code)
+                }
             }
         }
         Err(JobError::Load(e)) => report_load_error(&e),

@@ -10,7 +10,6 @@ use flexkane::sim::track::{run_tracking, TrackOptions};
 use flexkane::sim::Scenario;
 
 use crate::common::{report_load_error, EXIT_INVALID};
-use crate::simulate::EXIT_RUN_FAILED;
 
 /// Exit code when a threshold of the scenario is exceeded.
 pub const EXIT_THRESHOLD: u8 = 5;
@@ -90,12 +89,12 @@ pub fn run(args: &TrackArgs) -> ExitCode {
             for e in &r.exceeded {
                 eprintln!("threshold exceeded: {e}");
             }
-            if !r.summary.stop.is_completed() {
+            if let Some(code) = crate::common::stop_exit_code(&r.summary.stop) {
                 eprintln!(
-                    "the run stopped early: {} (rows so far are kept)",
-                    r.summary.stop
+                    "the run stopped early at t = {} s: {} (rows so far are kept)",
+                    r.summary.final_time, r.summary.stop
                 );
-                ExitCode::from(EXIT_RUN_FAILED)
+                ExitCode::from(code)
             } else if !r.exceeded.is_empty() {
                 ExitCode::from(EXIT_THRESHOLD)
             } else {
