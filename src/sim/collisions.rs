@@ -41,144 +41,16 @@ use std::path::{Path, PathBuf};
 
 use flexkane_integrators::Flow;
 use nalgebra::{DVector, Isometry3};
-use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
-use super::job::JobError;
-use super::run::StopReason;
+use super::error::JobError;
+pub use super::spec::CollisionConfig;
+use super::status::StopReason;
 use crate::collision::tracker::ClearanceTracker;
-use crate::collision::{
-    CollisionEnv, CollisionError, CollisionOptions, CollisionWorld, Obstacle, ObstacleShape,
-};
+use crate::collision::{CollisionError, CollisionWorld};
 use crate::io::resolve_mesh_path;
 use crate::kane::{self, Data};
 use crate::model::Model;
-
-/// The `collision:` block of a scenario (see the module docs).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CollisionConfig {
-    /// Environment YAML (obstacles, allowed pairs); relative to the scenario file.
-    #[serde(default)]
-    pub env: Option<PathBuf>,
-    /// SRDF file whose `<disable_collisions>` pairs are allowed; relative to the scenario file.
-    #[serde(default)]
-    pub srdf: Option<PathBuf>,
-    /// Obstacles given in the scenario itself (added to the environment file's).
-    #[serde(default)]
-    pub obstacles: Vec<Obstacle>,
-    /// Pairs of names (links or obstacles) never checked (added to the environment file's).
-    #[serde(default)]
-    pub allowed_pairs: Vec<[String; 2]>,
-    /// Distances are reported for pairs closer than this \[m\] (default 0.05 m, as
-    /// [`CollisionOptions::margin`]).
-    #[serde(default = "default_margin")]
-    pub margin: f64,
-    /// Compute every pair's distance however far (slower; default false).
-    #[serde(default)]
-    pub exact: bool,
-    /// Replace each mesh by its bounding box, with a warning (default false).
-    #[serde(default)]
-    pub no_meshes: bool,
-    /// Slabs per flexible link along its beam (default 8, as [`CollisionOptions::flex_segments`]).
-    #[serde(default = "default_segments")]
-    pub flex_segments: usize,
-    /// End the run at the first sample in contact, with [`StopReason::Collision`] (default
-    /// false: record contacts and go on).
-    #[serde(default)]
-    pub stop_on_collision: bool,
-    /// Check at every accepted integrator step too. Not supported yet (the run's sample sink
-    /// sees output samples only): `true` is rejected when the scenario is read.
-    #[serde(default)]
-    pub every_step: bool,
-}
-
-fn default_margin() -> f64 {
-    CollisionOptions::default().margin
-}
-
-fn default_segments() -> usize {
-    CollisionOptions::default().flex_segments
-}
-
-impl Default for CollisionConfig {
-    fn default() -> Self {
-        CollisionConfig {
-            env: None,
-            srdf: None,
-            obstacles: Vec::new(),
-            allowed_pairs: Vec::new(),
-            margin: default_margin(),
-            exact: false,
-            no_meshes: false,
-            flex_segments: default_segments(),
-            stop_on_collision: false,
-            every_step: false,
-        }
-    }
-}
-
-impl CollisionConfig {
-    /// Make relative paths (environment, SRDF, inline mesh obstacles) relative to `base`.
-    pub fn resolve_paths(&mut self, base: &Path) {
-        for p in [&mut self.env, &mut self.srdf].into_iter().flatten() {
-            if p.is_relative() {
-                *p = base.join(&*p);
-            }
-        }
-        for ob in &mut self.obstacles {
-            if let ObstacleShape::Mesh { file, .. } = &mut ob.shape {
-                let is_uri = file.starts_with("package://") || file.starts_with("file://");
-                if !is_uri && Path::new(file.as_str()).is_relative() {
-                    *file = base.join(&*file).display().to_string();
-                }
-            }
-        }
-    }
-
-    /// Check value ranges; `Err((key, message))` names the offending key under `collision.`.
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        if !(self.margin >= 0.0 && self.margin.is_finite()) {
-            return Err((
-                "collision.margin".into(),
-                format!("must be non-negative and finite [m], got {}", self.margin),
-            ));
-        }
-        if self.flex_segments == 0 || self.flex_segments > 1000 {
-            return Err((
-                "collision.flex_segments".into(),
-                format!("must be between 1 and 1000, got {}", self.flex_segments),
-            ));
-        }
-        Ok(())
-    }
-
-    /// The collision options this block asks for.
-    pub fn options(&self) -> CollisionOptions {
-        CollisionOptions {
-            margin: self.margin,
-            exact_distances: self.exact,
-            no_meshes: self.no_meshes,
-            flex_segments: self.flex_segments,
-            ..CollisionOptions::default()
-        }
-    }
-
-    /// The environment: the `env` file (if any), then the inline obstacles and allowed pairs,
-    /// then the SRDF's pairs.
-    pub fn environment(&self) -> Result<CollisionEnv, CollisionError> {
-        let mut env = match &self.env {
-            Some(p) => CollisionEnv::from_file(p)?,
-            None => CollisionEnv::default(),
-        };
-        env.obstacles.extend(self.obstacles.iter().cloned());
-        env.allowed_pairs.extend(self.allowed_pairs.iter().cloned());
-        if let Some(s) = &self.srdf {
-            env.add_srdf(s)?;
-        }
-        Ok(env)
-    }
-}
 
 /// The mesh resolver of a robot: `package://` URIs through `package_paths` (then
 /// `ROS_PACKAGE_PATH`), relative paths against the URDF's folder.

@@ -15,7 +15,7 @@ use super::inputs::{actuated_coordinate, ConstantTorque, TorqueInput, TorqueSeri
 use super::run::{run_sampled, RunReport};
 use super::scenario::{MotorMode, Scenario};
 use super::system::RobotSystem;
-use crate::io::{load_robot, LoadError, LoadOptions};
+use crate::io::{load_robot, LoadOptions};
 use crate::model::Model;
 use crate::output::csv::StatesWriter;
 use crate::output::plot::{plot_states, PlotOptions};
@@ -57,20 +57,7 @@ impl JobResult {
     }
 }
 
-/// A job that could not start or write its outputs.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum JobError {
-    /// The robot did not load (all diagnostics inside).
-    #[error("{0}")]
-    Load(#[from] LoadError),
-    /// Bad scenario contents (initial state, inputs, integrator settings).
-    #[error("{0}")]
-    Input(String),
-    /// An output file could not be written.
-    #[error("{0}")]
-    Output(String),
-}
+pub use super::error::JobError;
 
 /// Read a torque CSV: a `t` column \[s\], then one column per joint name.
 pub fn read_torque_series(path: &Path, model: &Model) -> Result<TorqueSeries, String> {
@@ -165,6 +152,23 @@ impl TorqueInput for Combined {
     }
 }
 
+/// The torque input of a scenario's `inputs:` block: constant torques plus an optional series.
+pub fn scenario_torques<'m>(
+    s: &Scenario,
+    model: &Model,
+) -> Result<Box<dyn TorqueInput + 'm>, JobError> {
+    let series = match &s.inputs.series {
+        Some(p) => Some(read_torque_series(p, model).map_err(JobError::Input)?),
+        None => None,
+    };
+    let constant = constant_torques(s, model).map_err(JobError::Input)?;
+    Ok(if series.is_none() && constant.iter().all(|x| *x == 0.0) {
+        Box::new(ConstantTorque(constant))
+    } else {
+        Box::new(Combined { constant, series })
+    })
+}
+
 /// What collision checking needs besides the model: the URDF it came from and where its meshes
 /// are.
 struct RobotSource<'a> {
@@ -187,16 +191,7 @@ fn run_model(
 ) -> Result<(Summary, RunReport), JobError> {
     std::fs::create_dir_all(dir)
         .map_err(|e| JobError::Output(format!("{}: cannot create: {e}", dir.display())))?;
-    let series = match &s.inputs.series {
-        Some(p) => Some(read_torque_series(p, model).map_err(JobError::Input)?),
-        None => None,
-    };
-    let constant = constant_torques(s, model).map_err(JobError::Input)?;
-    let input: Box<dyn TorqueInput> = if series.is_none() && constant.iter().all(|x| *x == 0.0) {
-        Box::new(ConstantTorque(constant))
-    } else {
-        Box::new(Combined { constant, series })
-    };
+    let input = scenario_torques(s, model)?;
     let mut system = RobotSystem::new(model).with_input(input);
     let mut v0 = v0.clone();
     if s.inputs.motors == MotorMode::Locked {
@@ -314,6 +309,11 @@ fn is_undamped(model: &Model, s: &Scenario) -> bool {
 
 /// Run a scenario: outputs go to `scenario.output.dir`.
 pub fn run_scenario(s: &Scenario, mut opts: JobOptions<'_>) -> Result<JobResult, JobError> {
+    let blocks_path = opts
+        .scenario_path
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("scenario"));
+    s.check_blocks(&blocks_path, super::scenario::Runner::Simulate)?;
     let load = LoadOptions {
         flexibility: s.flexibility.clone(),
         package_paths: s.package_paths.clone(),

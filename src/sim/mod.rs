@@ -2,11 +2,13 @@
 //! that turns them into outputs.
 
 pub mod collisions;
+pub mod error;
 pub mod inputs;
 pub mod job;
 pub mod run;
 pub mod scenario;
 pub mod simulator;
+pub mod spec;
 pub mod status;
 pub mod sweep;
 pub mod system;

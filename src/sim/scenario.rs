@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 use flexkane_integrators::{IntegratorConfig, Method};
 use serde::{Deserialize, Serialize};
 
-use super::collisions::CollisionConfig;
+use super::spec::{AllocationSpec, CollisionConfig, ControllerSpec, ReferenceSpec, Thresholds};
 
 /// A whole scenario.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -62,16 +62,16 @@ pub struct Scenario {
     pub inputs: Inputs,
     /// Tracking studies (`flexkane track`): the reference.
     #[serde(default)]
-    pub reference: Option<super::track::ReferenceSpec>,
+    pub reference: Option<ReferenceSpec>,
     /// Tracking studies: the controller.
     #[serde(default)]
-    pub controller: Option<super::track::ControllerSpec>,
+    pub controller: Option<ControllerSpec>,
     /// Tracking studies: the torque-allocation QP.
     #[serde(default)]
-    pub allocation: Option<super::track::AllocationSpec>,
+    pub allocation: Option<AllocationSpec>,
     /// Tracking studies: thresholds (exit code 5 when exceeded).
     #[serde(default)]
-    pub thresholds: Option<super::track::Thresholds>,
+    pub thresholds: Option<Thresholds>,
     /// Collision checking (none when absent).
     #[serde(default)]
     pub collision: Option<CollisionConfig>,
@@ -184,6 +184,23 @@ pub enum ScenarioError {
         /// What the parser said (names the key).
         message: String,
     },
+    /// A block the command does not run (rejected rather than silently dropped).
+    #[error(
+        "{}: error: {}: `flexkane {command}` does not run {}; {hint}",
+        path.display(),
+        blocks.join(", "),
+        if blocks.len() == 1 { "this block" } else { "these blocks" }
+    )]
+    Unsupported {
+        /// File.
+        path: PathBuf,
+        /// The blocks, e.g. `controller`.
+        blocks: Vec<String>,
+        /// The command that was asked to run it.
+        command: &'static str,
+        /// What runs it instead (the command line).
+        hint: String,
+    },
     /// A value out of range.
     #[error("{path}: error: {element}: {message}")]
     Invalid {
@@ -196,7 +213,88 @@ pub enum ScenarioError {
     },
 }
 
+/// The commands that run a scenario, for [`Scenario::check_blocks`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Runner {
+    /// `flexkane simulate` (and every run of a sweep): initial state, inputs, collision.
+    Simulate,
+    /// `flexkane track`: the tracking blocks, `inputs` torques as a disturbance; no locked
+    /// motors, no `collision` yet.
+    Track,
+}
+
+impl Inputs {
+    /// Whether any input is given (torques, a series, locked motors).
+    pub fn is_given(&self) -> bool {
+        !self.torques.is_empty() || self.series.is_some() || self.motors != MotorMode::Free
+    }
+}
+
 impl Scenario {
+    /// The tracking blocks present (`reference`, `controller`, `allocation`, `thresholds`).
+    pub fn tracking_blocks(&self) -> Vec<String> {
+        [
+            ("reference", self.reference.is_some()),
+            ("controller", self.controller.is_some()),
+            ("allocation", self.allocation.is_some()),
+            ("thresholds", self.thresholds.is_some()),
+        ]
+        .into_iter()
+        .filter(|(_, given)| *given)
+        .map(|(name, _)| name.to_string())
+        .collect()
+    }
+
+    /// Checks that `runner` runs every block this scenario has: [`ScenarioError::Unsupported`]
+    /// names the blocks it would drop and the command that runs them. `path` is the scenario
+    /// file (for the message).
+    pub fn check_blocks(&self, path: &Path, runner: Runner) -> Result<(), ScenarioError> {
+        let unsupported = |blocks: Vec<String>, command, hint: String| {
+            Err(ScenarioError::Unsupported {
+                path: path.to_path_buf(),
+                blocks,
+                command,
+                hint,
+            })
+        };
+        match runner {
+            Runner::Simulate => {
+                let blocks = self.tracking_blocks();
+                if !blocks.is_empty() {
+                    return unsupported(
+                        blocks,
+                        "simulate",
+                        format!(
+                            "this is a tracking study: run it with `flexkane track {}`",
+                            path.display()
+                        ),
+                    );
+                }
+            }
+            Runner::Track => {
+                if self.inputs.motors == MotorMode::Locked {
+                    return unsupported(
+                        vec!["inputs.motors: locked".to_string()],
+                        "track",
+                        "the brakes would hold the motors the controller drives: remove it, or \
+                         run the robot without the tracking blocks with `flexkane simulate`"
+                            .to_string(),
+                    );
+                }
+                if self.collision.is_some() {
+                    return unsupported(
+                        vec!["collision".to_string()],
+                        "track",
+                        "collisions are not checked during tracking yet: remove the block, or \
+                         check the robot without the tracking blocks with `flexkane simulate`"
+                            .to_string(),
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Read a scenario file; relative paths inside are resolved against its folder.
     pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
         let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {

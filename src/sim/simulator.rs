@@ -112,6 +112,9 @@ pub struct ControlSpec<'m> {
     pub rate: ControlRate,
     /// The allocation QP; `None`: desired forces applied as they are (no limits).
     pub allocation: Option<AllocationConfig>,
+    /// Generalized forces added to the controller's (length dof) \[N·m, N\]: a disturbance
+    /// the controller does not know of (a scenario's `inputs:` under `track`).
+    pub disturbance: Option<Box<dyn TorqueInput + 'm>>,
 }
 
 impl<'m> ControlSpec<'m> {
@@ -128,7 +131,14 @@ impl<'m> ControlSpec<'m> {
             sensing,
             rate,
             allocation: None,
+            disturbance: None,
         }
+    }
+
+    /// Add the generalized forces of `input` to the controller's (a disturbance).
+    pub fn with_disturbance(mut self, input: Box<dyn TorqueInput + 'm>) -> Self {
+        self.disturbance = Some(input);
+        self
     }
 
     /// Allocate through this QP.
@@ -217,6 +227,8 @@ struct ControlLoop<'m> {
     error_t: Option<f64>,
     /// Actuator names (allocation order).
     actuator_names: Vec<String>,
+    /// The disturbance input and its buffer.
+    disturbance: Option<(Box<dyn TorqueInput + 'm>, DVector<f64>)>,
     /// `B⁺` (n_actuators × n_joints).
     split: DMatrix<f64>,
     scratch: DVector<f64>,
@@ -346,7 +358,14 @@ impl TorqueInput for ControlInput<'_> {
         if l.continuous {
             l.tick(t, q, v, false);
         }
-        tau.copy_from(&l.tau);
+        match l.disturbance.as_mut() {
+            Some((d, buf)) => {
+                d.torques(t, q, v, buf);
+                tau.copy_from(buf);
+                *tau += &l.tau;
+            }
+            None => tau.copy_from(&l.tau),
+        }
     }
 }
 
@@ -534,6 +553,7 @@ impl<'m> Simulator<'m> {
             error: None,
             error_t: None,
             actuator_names: names,
+            disturbance: spec.disturbance.map(|d| (d, DVector::zeros(model.dof()))),
             split,
             scratch: DVector::zeros(n_act),
             map,

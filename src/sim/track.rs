@@ -43,11 +43,14 @@ use std::time::Instant;
 
 use flexkane_integrators::Flow;
 use nalgebra::{DVector, Vector3};
-use serde::{Deserialize, Serialize};
 
-use super::job::JobError;
+use super::error::JobError;
 use super::scenario::Scenario;
 use super::simulator::{ControlRate, ControlSpec, Simulator};
+pub use super::spec::{
+    ActuatorSpec, AllocationSpec, ControllerKind, ControllerSpec, ReferenceKind, ReferenceSpec,
+    SensingSpec, ShapingSpec, Thresholds,
+};
 use super::system::RobotSystem;
 use crate::control::{
     pd_gains, static_equilibrium, AllocationConfig, ComputedTorque, CubicSpline,
@@ -60,176 +63,6 @@ use crate::output::csv::{Field, StatesWriter, TableWriter};
 use crate::output::summary::{Inputs as SummaryInputs, IntegratorInfo, IntegratorStats, Summary};
 use crate::state::NamedState;
 
-/// The reference block.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ReferenceSpec {
-    /// quintic, trapezoidal or csv.
-    pub kind: ReferenceKind,
-    /// Start time \[s\].
-    #[serde(default)]
-    pub start: f64,
-    /// Duration \[s\] (quintic).
-    #[serde(default)]
-    pub duration: Option<f64>,
-    /// Start angles by joint \[rad\] (default: the initial state).
-    #[serde(default)]
-    pub from: BTreeMap<String, f64>,
-    /// Goal angles by joint \[rad\].
-    #[serde(default)]
-    pub to: BTreeMap<String, f64>,
-    /// Speed bound [rad/s] (trapezoidal).
-    #[serde(default)]
-    pub max_velocity: Option<f64>,
-    /// Acceleration bound [rad/s²] (trapezoidal).
-    #[serde(default)]
-    pub max_acceleration: Option<f64>,
-    /// CSV file (csv).
-    #[serde(default)]
-    pub file: Option<PathBuf>,
-    /// Input shaping.
-    #[serde(default)]
-    pub shaping: Option<ShapingSpec>,
-    /// Number of modes to shape (default 1).
-    #[serde(default)]
-    pub shaping_modes: Option<usize>,
-}
-
-/// Kinds of reference.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "kebab-case")]
-pub enum ReferenceKind {
-    /// Minimum-jerk point-to-point move.
-    Quintic,
-    /// Trapezoidal velocity profile.
-    Trapezoidal,
-    /// Natural cubic spline through a CSV time series.
-    Csv,
-}
-
-/// Input shaping choice.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "lowercase")]
-pub enum ShapingSpec {
-    /// No shaping.
-    None,
-    /// Zero vibration.
-    Zv,
-    /// Zero vibration and derivative.
-    Zvd,
-}
-
-/// The controller block.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ControllerSpec {
-    /// Which controller.
-    pub kind: ControllerKind,
-    /// Control rate \[Hz\]; `None`: continuous.
-    #[serde(default)]
-    pub rate: Option<f64>,
-    /// PD bandwidth [rad/s].
-    #[serde(default = "default_bandwidth")]
-    pub bandwidth: f64,
-    /// PD damping ratio [-].
-    #[serde(default = "default_damping")]
-    pub damping: f64,
-    /// What is measured.
-    #[serde(default)]
-    pub sensing: SensingSpec,
-}
-
-fn default_bandwidth() -> f64 {
-    10.0
-}
-fn default_damping() -> f64 {
-    1.0
-}
-
-/// Controllers.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "kebab-case")]
-pub enum ControllerKind {
-    /// Motor-side PD with gravity compensation.
-    MotorPd,
-    /// Computed torque on the rigid model.
-    ComputedTorque,
-    /// Feedforward from the flexible model through the joint springs, plus PD.
-    FlexibleFeedforward,
-}
-
-/// Measurement choice.
-#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "kebab-case")]
-pub enum SensingSpec {
-    /// Motor angles and rates (encoders).
-    #[default]
-    Motor,
-    /// Link-side angles and rates.
-    Link,
-    /// Motor encoders plus tip deflections.
-    MotorAndTip,
-    /// The full state.
-    Full,
-}
-
-/// The allocation block.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AllocationSpec {
-    /// Effort limit overrides [N·m] by joint.
-    #[serde(default)]
-    pub effort: BTreeMap<String, f64>,
-    /// Torque-rate limits [N·m/s] by joint.
-    #[serde(default)]
-    pub rate: BTreeMap<String, f64>,
-    /// Weights by joint.
-    #[serde(default)]
-    pub weights: BTreeMap<String, f64>,
-    /// Regularisation.
-    #[serde(default)]
-    pub regularization: Option<f64>,
-    /// Actuators with their allocation-matrix columns, when they are not one per joint (e.g. two
-    /// motors on one joint): `[{name, joints: {joint: gain}, effort, rate}]`. Replaces the default
-    /// one actuator per joint; `effort`/`rate` above then do not apply.
-    #[serde(default)]
-    pub actuators: Vec<ActuatorSpec>,
-}
-
-/// One actuator of an explicit allocation matrix.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ActuatorSpec {
-    /// Name (for outputs).
-    pub name: String,
-    /// Generalized force per unit effort on each joint it drives [-].
-    pub joints: BTreeMap<String, f64>,
-    /// Effort limit [N·m] (link side).
-    #[serde(default)]
-    pub effort: Option<f64>,
-    /// Rate limit [N·m/s].
-    #[serde(default)]
-    pub rate: Option<f64>,
-}
-
-/// Thresholds: exceeded → exit code 5.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Thresholds {
-    /// RMS tracking error \[rad\], any joint.
-    #[serde(default)]
-    pub rms_error: Option<f64>,
-    /// Max tracking error \[rad\].
-    #[serde(default)]
-    pub max_error: Option<f64>,
-    /// Residual RMS tip deflection after the motion \[m\], any link.
-    #[serde(default)]
-    pub residual_vibration: Option<f64>,
-    /// Allowed QP failures.
-    #[serde(default)]
-    pub qp_failures: Option<usize>,
-}
-
 /// How a tracking run is watched from outside: a stop flag and a progress callback (the CLI's
 /// Ctrl-C handler and progress bar).
 #[derive(Default)]
@@ -239,6 +72,8 @@ pub struct TrackOptions<'a> {
     pub stop: Option<&'a AtomicBool>,
     /// Called at every output sample with (t, t_end) \[s\].
     pub progress: Option<&'a mut dyn FnMut(f64, f64)>,
+    /// Command-line overrides, recorded in the summary (`inputs.overrides`).
+    pub overrides: serde_json::Map<String, serde_json::Value>,
 }
 
 /// What a tracking run produced.
@@ -396,6 +231,10 @@ pub fn run_tracking(
     scenario_path: Option<PathBuf>,
     mut opts: TrackOptions<'_>,
 ) -> Result<TrackResult, JobError> {
+    let blocks_path = scenario_path
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("scenario"));
+    s.check_blocks(&blocks_path, super::scenario::Runner::Track)?;
     let r = s
         .reference
         .as_ref()
@@ -459,6 +298,10 @@ pub fn run_tracking(
     let mut spec = ControlSpec::new(controller, reference, sensing, rate);
     if let Some(a) = &s.allocation {
         spec = spec.with_allocation(allocation(&model, &map, a)?);
+    }
+    if s.inputs.is_given() {
+        // Torques and series act as a disturbance on top of the controller's.
+        spec = spec.with_disturbance(super::job::scenario_torques(s, &model)?);
     }
     let dir = s.output.dir.clone();
     std::fs::create_dir_all(&dir)
@@ -538,7 +381,7 @@ pub fn run_tracking(
             name: s.integrator.method.name().into(),
             settings: serde_json::to_value(&s.integrator).unwrap_or_default(),
         },
-        overrides: Default::default(),
+        overrides: std::mem::take(&mut opts.overrides),
     };
     let mut summary = Summary::new(inputs, &model);
     let st = sim.stats();
@@ -609,6 +452,11 @@ pub fn run_tracking(
     summary
         .write(dir.join(crate::output::SUMMARY_JSON))
         .map_err(|e| JobError::Output(e.to_string()))?;
+    if s.output.plots && result.samples > 1 {
+        let popts = crate::output::plot::PlotOptions::for_model(&model);
+        crate::output::plot::plot_states(&dir.join(crate::output::STATES_CSV), None, &dir, &popts)
+            .map_err(|e| JobError::Output(e.to_string()))?;
+    }
     Ok(TrackResult {
         summary,
         metrics,

@@ -50,14 +50,14 @@ pub struct CollideArgs {
     /// --margin are listed as beyond it).
     #[arg(long)]
     pub exact: bool,
-    /// Distances are computed for pairs closer than this \[m\].
+    /// Distances are computed for pairs closer than this [m].
     #[arg(long, value_name = "M", default_value_t = CollisionOptions::default().margin)]
     pub margin: f64,
     /// Check parent–child link pairs too (they touch at their joint; excluded by default).
     #[arg(long)]
     pub include_adjacent: bool,
     /// Print JSON: {"in_collision", "colliding": [...], "pairs": [...], "closest", "margin",
-    /// "exact_distances", "warnings"}; points in the world frame \[m\].
+    /// "exact_distances", "warnings"}; points in the world frame [m].
     #[arg(long)]
     pub json: bool,
 }

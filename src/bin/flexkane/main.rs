@@ -68,7 +68,8 @@ enum Command {
     /// List the built-in integrators with order, adaptivity and requirements.
     Integrators,
     /// A trajectory-tracking study: states.csv, tracking.csv, metrics in summary.json.
-    /// Exit code 5 when a threshold is exceeded, 4 when the run stops early.
+    /// Exit code 5 when a threshold is exceeded, 4 when the run stops early, 6 when the
+    /// controller fails.
     #[command(after_help = EXIT_CODES)]
     Track(track::TrackArgs),
 }

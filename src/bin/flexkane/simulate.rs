@@ -28,7 +28,19 @@ pub struct SimulateArgs {
     /// Directory searched for package:// URIs (repeatable).
     #[arg(long = "package-path", value_name = "DIR")]
     pub package_path: Vec<PathBuf>,
-    /// Simulated duration \[s\].
+    /// The run overrides (shared with `track`).
+    #[command(flatten)]
+    pub run: RunOverrides,
+    /// Also run the rigid counterpart (flexibility removed) and overlay it on the plots.
+    #[arg(long)]
+    pub compare_rigid: bool,
+}
+
+/// The run overrides every command that runs a scenario takes (simulate, track), recorded in
+/// its summary (`inputs.overrides`).
+#[derive(Debug, Args)]
+pub struct RunOverrides {
+    /// Simulated duration [s].
     #[arg(long = "t-end", value_name = "T")]
     pub t_end: Option<f64>,
     /// Integrator (see `flexkane integrators`).
@@ -40,10 +52,10 @@ pub struct SimulateArgs {
     /// Absolute tolerance.
     #[arg(long)]
     pub atol: Option<f64>,
-    /// Fixed step \[s\] (fixed-step methods; makes adaptive ones run at a constant step).
+    /// Fixed step [s] (fixed-step methods; makes adaptive ones run at a constant step).
     #[arg(long, value_name = "H")]
     pub step: Option<f64>,
-    /// Output sample interval \[s\].
+    /// Output sample interval [s].
     #[arg(long, value_name = "D")]
     pub dt: Option<f64>,
     /// Initial coordinate NAME=VALUE [rad, m] (repeatable).
@@ -61,15 +73,71 @@ pub struct SimulateArgs {
     /// Output directory.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Also run the rigid counterpart (flexibility removed) and overlay it on the plots.
-    #[arg(long)]
-    pub compare_rigid: bool,
     /// Do not write plots.
     #[arg(long)]
     pub no_plots: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+impl RunOverrides {
+    /// Apply the overrides to `s`, recording each in `o`.
+    pub fn apply(&self, s: &mut Scenario, o: &mut Map<String, Value>) {
+        if let Some(t) = self.t_end {
+            s.duration = t;
+            o.insert("t_end".into(), json!(t));
+        }
+        if let Some(m) = self.integrator {
+            let common = s.integrator.common.clone();
+            s.integrator = flexkane_integrators::IntegratorConfig::new(m);
+            s.integrator.common = common;
+            o.insert("integrator".into(), json!(m.name()));
+        }
+        if let Some(r) = self.rtol {
+            s.integrator.common.rtol = r;
+            o.insert("rtol".into(), json!(r));
+        }
+        if let Some(a) = self.atol {
+            s.integrator.common.atol = Tolerance::Scalar(a);
+            o.insert("atol".into(), json!(a));
+        }
+        if let Some(h) = self.step {
+            s.integrator.common.initial_step = Some(h);
+            if s.integrator.method.is_adaptive() {
+                s.integrator.common.fixed_step = true;
+            }
+            o.insert("step".into(), json!(h));
+        }
+        if let Some(d) = self.dt {
+            s.output.dt = d;
+            o.insert("dt".into(), json!(d));
+        }
+        for (n, v) in &self.set {
+            s.initial.q.insert(n.clone(), *v);
+            o.insert(format!("set.{n}"), json!(v));
+        }
+        for (n, v) in &self.tau {
+            s.inputs.torques.insert(n.clone(), *v);
+            o.insert(format!("tau.{n}"), json!(v));
+        }
+        if self.motors_locked {
+            s.inputs.motors = flexkane::sim::scenario::MotorMode::Locked;
+            o.insert("motors".into(), json!("locked"));
+        }
+        if let Some(g) = self.gravity {
+            s.gravity = Some([g.x, g.y, g.z]);
+            o.insert("gravity".into(), json!([g.x, g.y, g.z]));
+        }
+        if let Some(d) = &self.out {
+            s.output.dir = d.clone();
+            o.insert("out".into(), json!(d));
+        }
+        if self.no_plots {
+            s.output.plots = false;
+            o.insert("plots".into(), json!(false));
+        }
+    }
 }
 
 /// Parse NAME=VALUE.
@@ -106,59 +174,12 @@ pub fn scenario_with_overrides(args: &SimulateArgs) -> Result<Overridden, Scenar
         o.insert("flexibility".into(), json!(f));
     }
     s.package_paths.extend(args.package_path.iter().cloned());
-    if let Some(t) = args.t_end {
-        s.duration = t;
-        o.insert("t_end".into(), json!(t));
-    }
-    if let Some(m) = args.integrator {
-        let common = s.integrator.common.clone();
-        s.integrator = flexkane_integrators::IntegratorConfig::new(m);
-        s.integrator.common = common;
-        o.insert("integrator".into(), json!(m.name()));
-    }
-    if let Some(r) = args.rtol {
-        s.integrator.common.rtol = r;
-        o.insert("rtol".into(), json!(r));
-    }
-    if let Some(a) = args.atol {
-        s.integrator.common.atol = Tolerance::Scalar(a);
-        o.insert("atol".into(), json!(a));
-    }
-    if let Some(h) = args.step {
-        s.integrator.common.initial_step = Some(h);
-        if s.integrator.method.is_adaptive() {
-            s.integrator.common.fixed_step = true;
-        }
-        o.insert("step".into(), json!(h));
-    }
-    if let Some(d) = args.dt {
-        s.output.dt = d;
-        o.insert("dt".into(), json!(d));
-    }
-    for (n, v) in &args.set {
-        s.initial.q.insert(n.clone(), *v);
-        o.insert(format!("set.{n}"), json!(v));
-    }
-    for (n, v) in &args.tau {
-        s.inputs.torques.insert(n.clone(), *v);
-        o.insert(format!("tau.{n}"), json!(v));
-    }
-    if args.motors_locked {
-        s.inputs.motors = flexkane::sim::scenario::MotorMode::Locked;
-        o.insert("motors".into(), json!("locked"));
-    }
-    if let Some(g) = args.gravity {
-        s.gravity = Some([g.x, g.y, g.z]);
-        o.insert("gravity".into(), json!([g.x, g.y, g.z]));
-    }
-    if let Some(d) = &args.out {
-        s.output.dir = d.clone();
-        o.insert("out".into(), json!(d));
-    }
-    if args.no_plots {
-        s.output.plots = false;
-    }
-    s.validate(path.as_deref().unwrap_or(Path::new("command line")))?;
+    args.run.apply(&mut s, &mut o);
+    let shown = path
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("command line"));
+    s.check_blocks(&shown, flexkane::sim::scenario::Runner::Simulate)?;
+    s.validate(&shown)?;
     Ok((s, path, o))
 }
 
@@ -172,7 +193,7 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
         }
     };
     let stop = crate::common::stop_on_ctrl_c();
-    let bar = crate::common::Progress::new(args.quiet);
+    let bar = crate::common::Progress::new(args.run.quiet);
     let mut progress = |t: f64, t_end: f64| bar.update(t, t_end);
     let opts = JobOptions {
         scenario_path: path,

@@ -6,10 +6,12 @@ use std::process::ExitCode;
 
 use clap::Args;
 use flexkane::sim::job::JobError;
+use flexkane::sim::scenario::Runner;
 use flexkane::sim::track::{run_tracking, TrackOptions};
 use flexkane::sim::Scenario;
 
 use crate::common::{report_load_error, EXIT_INVALID};
+use crate::simulate::RunOverrides;
 
 /// Exit code when a threshold of the scenario is exceeded.
 pub const EXIT_THRESHOLD: u8 = 5;
@@ -21,15 +23,10 @@ pub struct TrackArgs {
     /// `allocation` and `thresholds`.
     #[arg(value_name = "SCENARIO.yaml")]
     pub scenario: PathBuf,
-    /// Output directory (overrides the scenario's).
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
-    /// Simulated duration \[s\] (overrides the scenario's).
-    #[arg(long = "t-end", value_name = "T")]
-    pub t_end: Option<f64>,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
+    /// The run overrides, as `simulate` takes them (`--tau` torques act as a disturbance on
+    /// top of the controller's).
+    #[command(flatten)]
+    pub run: RunOverrides,
 }
 
 /// Run `flexkane track`.
@@ -41,18 +38,22 @@ pub fn run(args: &TrackArgs) -> ExitCode {
             return ExitCode::from(EXIT_INVALID);
         }
     };
-    if let Some(d) = &args.out {
-        s.output.dir = d.clone();
-    }
-    if let Some(t) = args.t_end {
-        s.duration = t;
+    let mut overrides = serde_json::Map::new();
+    args.run.apply(&mut s, &mut overrides);
+    let checked = s
+        .check_blocks(&args.scenario, Runner::Track)
+        .and_then(|()| s.validate(&args.scenario));
+    if let Err(e) = checked {
+        eprintln!("{e}");
+        return ExitCode::from(EXIT_INVALID);
     }
     let stop = crate::common::stop_on_ctrl_c();
-    let bar = crate::common::Progress::new(args.quiet);
+    let bar = crate::common::Progress::new(args.run.quiet);
     let mut progress = |t: f64, t_end: f64| bar.update(t, t_end);
     let opts = TrackOptions {
         stop: Some(&stop),
         progress: Some(&mut progress),
+        overrides,
     };
     let result = run_tracking(&s, Some(args.scenario.clone()), opts);
     bar.finish();

@@ -1,0 +1,24 @@
+//! The errors of a study that cannot start or cannot write its outputs (simulate, track,
+//! sweep runs). Imports nothing from the runners.
+
+use crate::io::LoadError;
+
+use super::scenario::ScenarioError;
+
+/// A job that could not start or write its outputs.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum JobError {
+    /// The robot did not load (all diagnostics inside).
+    #[error("{0}")]
+    Load(#[from] LoadError),
+    /// The scenario is not valid for this command (e.g. a block it does not run).
+    #[error("{0}")]
+    Scenario(#[from] ScenarioError),
+    /// Bad scenario contents (initial state, inputs, integrator settings).
+    #[error("{0}")]
+    Input(String),
+    /// An output file could not be written.
+    #[error("{0}")]
+    Output(String),
+}
