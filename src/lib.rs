@@ -7,6 +7,20 @@
 //!
 //! Data flows one way: files ([`io`]) → [`model::Model`] (built once) → [`kane`] (free functions
 //! over a reusable [`kane::Data`] workspace) → integrators → outputs.
+//!
+//! - [`io::load_robot`]: a URDF plus its flexibility overlay → [`Model`] (diagnostics with file,
+//!   line and element on failure).
+//! - [`kane`]: `forward_dynamics`, `inverse_dynamics`, `mass_matrix`, `energy`, … on
+//!   `(model, data, q, v)`; [`control::gravity`] for gravity compensation.
+//! - [`sim::Simulator`]: the one stepper (`advance_to(t)`, a [`control::Controller`] at its own
+//!   rate, a per-sample callback), ending with a [`sim::StopReason`]; [`sim::job`] and
+//!   [`sim::track`] are the `simulate` and `track` studies; [`output`] writes the files.
+//! - [`integrators`] (the `flexkane-integrators` crate, re-exported): the methods and the
+//!   [`integrators::Driver`].
+//!
+//! `use flexkane::prelude::*;` brings what the public signatures use (nalgebra, the
+//! integrator configuration, the model, the controller and simulator types), so a crate that
+//! depends on flexkane alone can write a controller: `examples/custom_controller.rs`.
 
 pub mod error;
 pub mod model;
@@ -21,3 +35,24 @@ pub mod kane;
 pub mod output;
 pub mod sim;
 pub mod state;
+
+pub use flexkane_integrators as integrators;
+pub use nalgebra;
+
+/// What a library user needs in one import: the nalgebra types and the integrators crate the
+/// public signatures use, the model and its loader, the dynamics workspace, the controller and
+/// simulator types.
+pub mod prelude {
+    pub use crate::control::{
+        gravity, static_equilibrium, AllocationConfig, ControlError, Controller, Gains, JointMap,
+        Measurement, Output, Quintic, RefSample, Reference, Sensing, TrackingMetrics,
+    };
+    pub use crate::io::{load_robot, LoadError, LoadOptions};
+    pub use crate::kane::{self, Data, DynamicsError};
+    pub use crate::sim::{
+        AdvanceResult, ControlRate, ControlSpec, RobotSystem, SimSample, Simulator, StopReason,
+    };
+    pub use crate::{integrators, nalgebra, Model, ModelError};
+    pub use flexkane_integrators::{Flow, IntegratorConfig, Method, Stats, Tolerance};
+    pub use nalgebra::{DMatrix, DVector, Vector3};
+}

@@ -205,3 +205,31 @@ fn track_takes_each_run_override_and_records_it() {
         }
     }
 }
+
+/// A closed stdout (`flexkane simulate … | head -1`) ends the command quietly, as Unix tools
+/// do: no panic, the exit code of the run, and the files written.
+#[test]
+fn a_closed_stdout_ends_quietly_and_keeps_the_files() {
+    let dir = tmp("closed_stdout_out");
+    let mut child = bin()
+        .args([
+            "simulate",
+            root().join("robots/paper/fall.yaml").to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--t-end",
+            "0.1",
+            "--no-plots",
+            "--quiet",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(dir.join("states.csv").exists() && dir.join("summary.json").exists());
+}

@@ -382,6 +382,13 @@ pub struct IntegratorConfig {
     pub radau5: Radau5Settings,
 }
 
+impl Default for IntegratorConfig {
+    /// [`IntegratorConfig::radau5`].
+    fn default() -> Self {
+        Self::radau5()
+    }
+}
+
 impl IntegratorConfig {
     /// A config for `method` with all defaults.
     pub fn new(method: Method) -> Self {
@@ -393,6 +400,12 @@ impl IntegratorConfig {
             generalized_alpha: GeneralizedAlphaSettings::default(),
             radau5: Radau5Settings::default(),
         }
+    }
+
+    /// The default: [`Method::Radau5`] with the default settings (rtol 1e-6, atol 1e-8), as
+    /// the command line and a scenario without an `integrator` block use.
+    pub fn radau5() -> Self {
+        Self::new(Method::Radau5)
     }
 
     /// Validates every block, and that fixed-step methods have a step.

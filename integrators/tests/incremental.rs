@@ -223,3 +223,13 @@ fn step_and_outputs_land_exactly() {
     }
     assert_eq!(driver.t(), 1.2);
 }
+
+/// The default configuration is the command line's: radau5, rtol 1e-6, atol 1e-8.
+#[test]
+fn default_config_is_radau5_with_the_cli_tolerances() {
+    let c = IntegratorConfig::default();
+    assert_eq!(c.method, Method::Radau5);
+    assert_eq!(c.common.rtol, 1e-6);
+    assert_eq!(c.common.atol, Tolerance::Scalar(1e-8));
+    assert_eq!(c, IntegratorConfig::radau5());
+}

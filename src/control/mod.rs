@@ -15,6 +15,7 @@
 
 pub mod allocation;
 pub mod controller;
+pub mod gravity;
 pub mod metrics;
 pub mod reference;
 pub mod shaping;
@@ -24,6 +25,7 @@ pub use controller::{
     pd_gains, static_equilibrium, ComputedTorque, Controller, FlexibleFeedforward, Gains,
     Measurement, MotorPd, Output, Sensing,
 };
+pub use gravity::gravity;
 pub use metrics::{MetricsRecorder, TrackingMetrics};
 pub use reference::{CubicSpline, Quintic, RefSample, Reference, SplineEnds, TipIk, Trapezoidal};
 pub use shaping::{Shaped, Shaper, ShaperKind};
@@ -104,6 +106,12 @@ pub enum ControlError {
         /// Time of the tick \[s\].
         t: f64,
     },
+}
+
+impl From<crate::kane::DynamicsError> for ControlError {
+    fn from(e: crate::kane::DynamicsError) -> Self {
+        ControlError::Dynamics(e.to_string())
+    }
 }
 
 /// The moving joints of a model in tree order, with their coordinate indices.

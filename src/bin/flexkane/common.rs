@@ -6,6 +6,16 @@ use std::process::ExitCode;
 use clap::Args;
 use flexkane::io::{load_robot, LoadError, LoadOptions, LoadedRobot};
 
+/// `println!` that ends quietly on a closed stdout (`flexkane simulate … | head -1`), as Unix
+/// tools do: a write error is ignored instead of panicking (the files are written already).
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+pub(crate) use out;
+
 /// Exit code for invalid input files.
 pub const EXIT_INVALID: u8 = 3;
 

@@ -12,6 +12,7 @@ use flexkane::state::NamedState;
 use nalgebra::{DVector, Vector3};
 use serde_json::{json, Value};
 
+use crate::common::out;
 use crate::common::{report_load_error, RobotArgs, EXIT_INVALID};
 
 /// Arguments of `flexkane dynamics`.
@@ -180,7 +181,7 @@ pub fn run_dynamics(args: &DynamicsArgs) -> ExitCode {
             Err(e) => return invalid(format!("error: {e}")),
         }
     }
-    println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+    out!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
     ExitCode::SUCCESS
 }
 
@@ -222,17 +223,18 @@ pub fn run_modes(args: &ModesArgs) -> ExitCode {
             .collect();
         let freqs: Vec<f64> = modes.iter().map(|m| m.frequency_hz).collect();
         let out = json!({ "coordinates": names, "motors": format!("{motors:?}").to_lowercase(), "frequencies_hz": freqs, "modes": list });
-        println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+        out!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
     } else {
-        println!(
+        out!(
             "natural modes of \"{}\" (motors {:?}; {} free coordinates)",
             model.name,
             motors,
             modes.len()
         );
-        println!(
+        out!(
             "{:>4} {:>14}  dominant coordinates (shape, largest = 1)",
-            "#", "frequency [Hz]"
+            "#",
+            "frequency [Hz]"
         );
         for (i, m) in modes.iter().enumerate() {
             let mut idx: Vec<usize> = (0..names.len())
@@ -244,7 +246,7 @@ pub fn run_modes(args: &ModesArgs) -> ExitCode {
                 .take(4)
                 .map(|&k| format!("{} {:+.3}", names[k], m.shape[k]))
                 .collect();
-            println!("{:>4} {:>14.6}  {}", i + 1, m.frequency_hz, dom.join(", "));
+            out!("{:>4} {:>14.6}  {}", i + 1, m.frequency_hz, dom.join(", "));
         }
     }
     ExitCode::SUCCESS

@@ -10,6 +10,7 @@ use flexkane_integrators::{Method, Tolerance};
 use nalgebra::Vector3;
 use serde_json::{json, Map, Value};
 
+use crate::common::out;
 use crate::common::{report_load_error, EXIT_INVALID};
 use crate::dynamics::parse_vec3;
 
@@ -207,7 +208,7 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
     match result {
         Ok(r) => {
             let s = &r.summary;
-            println!(
+            out!(
                 "{}: {} s simulated in {:.3} s wall ({} steps, {} f evaluations); stop: {}",
                 r.dir.display(),
                 s.final_time,
@@ -217,26 +218,31 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
                 s.stop
             );
             if let Some(d) = &s.energy_drift {
-                println!(
+                out!(
                     "energy drift: max |ΔE| = {:.3e} J (relative {:.3e})",
                     d.max_abs_drift,
                     d.max_rel_drift.unwrap_or(f64::NAN)
                 );
             }
             for t in &s.max_tip {
-                println!(
+                out!(
                     "max |tip| {}: {:.6} m (y {:.6}, z {:.6})",
-                    t.link, t.max_norm, t.max_abs_y, t.max_abs_z
+                    t.link,
+                    t.max_norm,
+                    t.max_abs_y,
+                    t.max_abs_z
                 );
             }
             if let Some(rs) = &r.rigid {
-                println!(
+                out!(
                     "rigid counterpart: {} s in {:.3} s wall; stop: {}",
-                    rs.final_time, rs.wall_time, rs.stop
+                    rs.final_time,
+                    rs.wall_time,
+                    rs.stop
                 );
             }
             for f in &r.files {
-                println!("wrote {}", f.display());
+                out!("wrote {}", f.display());
             }
             let code = crate::common::stop_exit_code(&s.stop).or_else(|| {
                 r.rigid
@@ -248,7 +254,8 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
                 Some(code) => {
                     eprintln!(
                         "the run stopped early at t = {} s: {} (rows so far are kept)",
-                        s.final_time, s.stop
+                        s.final_time,
+                        s.stop
                     );
                     ExitCode::from(code)
                 }
@@ -293,7 +300,7 @@ pub fn run_plot(args: &PlotArgs) -> ExitCode {
     match result {
         Ok(files) => {
             for f in files {
-                println!("wrote {}", f.display());
+                out!("wrote {}", f.display());
             }
             ExitCode::SUCCESS
         }
@@ -306,6 +313,13 @@ pub fn run_plot(args: &PlotArgs) -> ExitCode {
 
 /// Run `flexkane integrators`.
 pub fn run_integrators() -> ExitCode {
-    print!("{}", flexkane_integrators::methods::table());
+    {
+        use std::io::Write as _;
+        let _ = write!(
+            std::io::stdout(),
+            "{}",
+            flexkane_integrators::methods::table()
+        );
+    }
     ExitCode::SUCCESS
 }

@@ -11,6 +11,7 @@ use flexkane::sim::sweep::{
     merge_shards, parse_shard, value_text, ExecOptions, RunOutcome, Sweep, SweepError,
 };
 
+use crate::common::out;
 use crate::common::{report_load_error, EXIT_INVALID};
 use crate::simulate::EXIT_RUN_FAILED;
 
@@ -70,7 +71,7 @@ pub fn run(args: &SweepArgs) -> ExitCode {
     if args.merge {
         return match merge_shards(&sweep.dir, sweep.runs.len()) {
             Ok(p) => {
-                println!("wrote {}", p.display());
+                out!("wrote {}", p.display());
                 ExitCode::SUCCESS
             }
             Err(e) => report(&e),
@@ -78,7 +79,7 @@ pub fn run(args: &SweepArgs) -> ExitCode {
     }
     if args.dry_run {
         let names: Vec<&str> = sweep.parameters.iter().map(|p| p.path.as_str()).collect();
-        println!(
+        out!(
             "{} runs into {}; run, {}",
             sweep.runs.len(),
             sweep.dir.display(),
@@ -86,7 +87,7 @@ pub fn run(args: &SweepArgs) -> ExitCode {
         );
         for r in &sweep.runs {
             let v: Vec<String> = r.values.iter().map(value_text).collect();
-            println!("{}, {}", r.index, v.join(", "));
+            out!("{}, {}", r.index, v.join(", "));
         }
         return ExitCode::SUCCESS;
     }
@@ -107,7 +108,8 @@ pub fn run(args: &SweepArgs) -> ExitCode {
         match &r.result {
             Ok(s) if r.skipped => eprintln!(
                 "[{n}/{total}] run_{}: exists, skipped ({})",
-                r.index, s.stop
+                r.index,
+                s.stop
             ),
             Ok(s) => eprintln!(
                 "[{n}/{total}] run_{}: {} s in {:.3} s wall, {} steps, {} f evals; stop: {}",
@@ -133,7 +135,7 @@ pub fn run(args: &SweepArgs) -> ExitCode {
         Ok(o) => o,
         Err(e) => return report(&e),
     };
-    println!(
+    out!(
         "wrote {} ({} runs)",
         outcome.csv.display(),
         outcome.runs.iter().filter(|r| r.result.is_ok()).count()
@@ -141,7 +143,7 @@ pub fn run(args: &SweepArgs) -> ExitCode {
     if let Some((_, n)) = args.shard.filter(|s| s.1 > 1) {
         // The shard that completes the set merges; with shards still missing this is a no-op.
         if let Ok(p) = merge_shards(&sweep.dir, sweep.runs.len()) {
-            println!("all {n} shards done: wrote {}", p.display());
+            out!("all {n} shards done: wrote {}", p.display());
         }
     }
     let errors: Vec<&RunOutcome> = outcome.errors().collect();

@@ -10,6 +10,7 @@ use flexkane::sim::scenario::Runner;
 use flexkane::sim::track::{run_tracking, TrackOptions};
 use flexkane::sim::Scenario;
 
+use crate::common::out;
 use crate::common::{report_load_error, EXIT_INVALID};
 use crate::simulate::RunOverrides;
 
@@ -59,7 +60,7 @@ pub fn run(args: &TrackArgs) -> ExitCode {
     bar.finish();
     match result {
         Ok(r) => {
-            println!(
+            out!(
                 "{}: {} s simulated in {:.3} s wall; stop: {}",
                 r.dir.display(),
                 r.summary.final_time,
@@ -68,23 +69,26 @@ pub fn run(args: &TrackArgs) -> ExitCode {
             );
             if let Some(m) = &r.metrics {
                 for (k, j) in m.joints.iter().enumerate() {
-                    println!(
+                    out!(
                         "{j}: rms error {:.3e} rad, max error {:.3e} rad",
-                        m.rms_error[k], m.max_error[k]
+                        m.rms_error[k],
+                        m.max_error[k]
                     );
                 }
                 for (k, l) in m.links.iter().enumerate() {
-                    println!(
+                    out!(
                         "{l}: max tip {:.3e} m, residual vibration (RMS tip after t = {} s) {:.3e} m",
                         m.max_tip_deflection[k], m.motion_end, m.residual_tip_rms[k]
                     );
                 }
                 for (k, a) in m.actuators.iter().enumerate() {
-                    println!("{a}: time at effort limit {:.3} s", m.time_at_limit[k]);
+                    out!("{a}: time at effort limit {:.3} s", m.time_at_limit[k]);
                 }
-                println!(
+                out!(
                     "control ticks {}, QP failures {}, statuses {:?}",
-                    m.ticks, m.qp_failures, m.qp_status
+                    m.ticks,
+                    m.qp_failures,
+                    m.qp_status
                 );
             }
             for e in &r.exceeded {
@@ -93,7 +97,8 @@ pub fn run(args: &TrackArgs) -> ExitCode {
             if let Some(code) = crate::common::stop_exit_code(&r.summary.stop) {
                 eprintln!(
                     "the run stopped early at t = {} s: {} (rows so far are kept)",
-                    r.summary.final_time, r.summary.stop
+                    r.summary.final_time,
+                    r.summary.stop
                 );
                 ExitCode::from(code)
             } else if !r.exceeded.is_empty() {

@@ -1,0 +1,38 @@
+//! [`gravity`]: the generalized gravity forces g(q), for gravity compensation in a user's
+//! controller (Pinocchio's `computeGeneralizedGravity`).
+
+use nalgebra::DVector;
+
+use crate::kane::{self, Data, DynamicsError};
+use crate::model::Model;
+
+/// The generalized gravity forces g(q) at rest \[N·m for rotations, N for translations and
+/// modal coordinates\], in the model's coordinate order (`model.coordinates.names`), on the
+/// inertia side: the generalized forces a robot at rest at `q` needs against gravity are
+/// `g(q)` plus its elastic forces (`kane::inverse_dynamics` with v = a = 0 gives both). With
+/// geometric stiffening on, it includes the stiffness of the axial gravity load. Written into
+/// `data.bias`; no heap allocation.
+///
+/// Errors: `q` or `data` made for another model ([`DynamicsError::Dimension`]).
+pub fn gravity<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &DVector<f64>,
+) -> Result<&'a DVector<f64>, DynamicsError> {
+    let n = model.dof();
+    for (what, got) in [("q", q.len()), ("data", data.accel.len())] {
+        if got != n {
+            return Err(DynamicsError::Dimension {
+                what,
+                got,
+                expected: n,
+            });
+        }
+    }
+    // Zero speeds, borrowed from the workspace (the bias pass does not use `accel`).
+    let mut v = std::mem::take(&mut data.accel);
+    v.fill(0.0);
+    kane::bias_forces(model, data, q, &v);
+    data.accel = v;
+    Ok(&data.bias)
+}
