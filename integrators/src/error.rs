@@ -26,6 +26,19 @@ pub enum SystemError {
         /// Its name.
         name: String,
     },
+    /// The mass matrix is not positive definite: the Cholesky pivot of a coordinate is not
+    /// positive.
+    #[error(
+        "mass matrix not positive definite at coordinate {index} (\"{name}\"): pivot {pivot:e}"
+    )]
+    NotPositiveDefinite {
+        /// Coordinate index where the factorization failed.
+        index: usize,
+        /// Its name.
+        name: String,
+        /// The offending pivot.
+        pivot: f64,
+    },
     /// The mass matrix could not be factorized (not symmetric positive definite).
     #[error("mass matrix is not positive definite: {0}")]
     MassMatrix(String),

@@ -161,7 +161,9 @@ impl StopReason {
                     t: Some(*t),
                     message: None,
                 },
-                SystemError::MassMatrix(_) => failure(FailureCause::MassMatrix, Some(*t)),
+                SystemError::MassMatrix(_) | SystemError::NotPositiveDefinite { .. } => {
+                    failure(FailureCause::MassMatrix, Some(*t))
+                }
                 SystemError::InvalidState(_) => failure(FailureCause::InvalidState, Some(*t)),
                 _ => failure(FailureCause::System, Some(*t)),
             },

@@ -17,7 +17,7 @@ use flexkane_integrators::{SecondOrderSystem, SystemError};
 use nalgebra::{DMatrix, DVector};
 
 use super::inputs::{TorqueInput, ZeroTorque};
-use crate::kane::{self, Data};
+use crate::kane::{self, Data, DynamicsError};
 use crate::model::{CoordKind, Model};
 
 /// A prescribed motion of one coordinate: position [rad or m], speed and acceleration at `t`.
@@ -213,7 +213,12 @@ impl SecondOrderSystem for RobotSystem<'_> {
                 &self.held_accel,
             )
         };
-        let acc = r.map_err(|e| SystemError::MassMatrix(e.to_string()))?;
+        let acc = r.map_err(|e| match e {
+            DynamicsError::NotPositiveDefinite { index, name, pivot } => {
+                SystemError::NotPositiveDefinite { index, name, pivot }
+            }
+            other => SystemError::InvalidState(other.to_string()),
+        })?;
         a.copy_from(acc);
         self.finite("acceleration", a)
     }

@@ -254,8 +254,7 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
                 Some(code) => {
                     eprintln!(
                         "the run stopped early at t = {} s: {} (rows so far are kept)",
-                        s.final_time,
-                        s.stop
+                        s.final_time, s.stop
                     );
                     ExitCode::from(code)
                 }

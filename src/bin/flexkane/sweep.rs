@@ -108,8 +108,7 @@ pub fn run(args: &SweepArgs) -> ExitCode {
         match &r.result {
             Ok(s) if r.skipped => eprintln!(
                 "[{n}/{total}] run_{}: exists, skipped ({})",
-                r.index,
-                s.stop
+                r.index, s.stop
             ),
             Ok(s) => eprintln!(
                 "[{n}/{total}] run_{}: {} s in {:.3} s wall, {} steps, {} f evals; stop: {}",

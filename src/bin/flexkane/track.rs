@@ -97,8 +97,7 @@ pub fn run(args: &TrackArgs) -> ExitCode {
             if let Some(code) = crate::common::stop_exit_code(&r.summary.stop) {
                 eprintln!(
                     "the run stopped early at t = {} s: {} (rows so far are kept)",
-                    r.summary.final_time,
-                    r.summary.stop
+                    r.summary.final_time, r.summary.stop
                 );
                 ExitCode::from(code)
             } else if !r.exceeded.is_empty() {
