@@ -19,19 +19,19 @@
 //! controller and the joint).
 //!
 //! ```no_run
-//! # use flexkane::sim::{Simulator, RobotSystem, ControlSpec, ControlRate};
-//! # use flexkane::control::*;
-//! # use flexkane_integrators::{IntegratorConfig, Method};
-//! # use nalgebra::{DMatrix, DVector};
-//! # fn demo(model: &flexkane::Model) -> Result<(), Box<dyn std::error::Error>> {
+//! use flexkane::prelude::*;
+//! # fn demo(model: &Model) -> Result<(), Box<dyn std::error::Error>> {
 //! let n = model.n_joints();
-//! let reference = Quintic::new(DVector::zeros(n), DVector::from_element(n, 0.3), 0.5, 2.0)?;
-//! let controller = ComputedTorque::new(model, Gains::bandwidth(n, 20.0, 1.0))?;
+//! let theta0 = DVector::zeros(n);
+//! let reference = Quintic::new(theta0.clone(), DVector::from_element(n, 0.3), 0.5, 2.0)?;
+//! let controller = flexkane::control::ComputedTorque::new(model, Gains::bandwidth(n, 20.0, 1.0))?;
 //! let spec = ControlSpec::new(Box::new(controller), Box::new(reference), Sensing::Motor, ControlRate::Period(1e-3))
 //!     .with_allocation(AllocationConfig::one_per_joint(model));
-//! let config = IntegratorConfig::new(Method::Dopri5);
-//! let q0 = DVector::zeros(model.dof());
-//! let mut sim = Simulator::with_control(RobotSystem::new(model), &config, &q0, &q0.clone(), spec)?;
+//! // Start at rest in static equilibrium at the start angles (springs and beams deflected as
+//! // gravity holds them); from q = 0 the robot would sag before the reference moves.
+//! let (q0, _holding_torques) = static_equilibrium(model, &theta0)?;
+//! let v0 = DVector::zeros(model.dof());
+//! let mut sim = Simulator::with_control(RobotSystem::new(model), &IntegratorConfig::default(), &q0, &v0, spec)?;
 //! sim.set_sample_interval(0.01)?;
 //! let result = sim.advance_to(4.0);
 //! println!("{} at t = {}", result.status, result.t);
