@@ -15,6 +15,30 @@ pub enum SystemError {
     /// infinite; the message says which.
     #[error("{0}")]
     NonFinite(String),
+    /// A value the system was given or computed is NaN or infinite, at a known coordinate.
+    #[error("{quantity} of coordinate \"{name}\" is not finite")]
+    NonFiniteCoordinate {
+        /// What it is ("position", "speed", "acceleration", "generalized force").
+        quantity: &'static str,
+        /// Index of the coordinate (into q; a rate is index `dim + i` of y = [q; v] only in
+        /// the integrator's own `NonFinite`).
+        coordinate: usize,
+        /// Its name.
+        name: String,
+    },
+    /// The mass matrix is not positive definite: the Cholesky pivot of a coordinate is not
+    /// positive.
+    #[error(
+        "mass matrix not positive definite at coordinate {index} (\"{name}\"): pivot {pivot:e}"
+    )]
+    NotPositiveDefinite {
+        /// Coordinate index where the factorization failed.
+        index: usize,
+        /// Its name.
+        name: String,
+        /// The offending pivot.
+        pivot: f64,
+    },
     /// The mass matrix could not be factorized (not symmetric positive definite).
     #[error("mass matrix is not positive definite: {0}")]
     MassMatrix(String),
@@ -82,6 +106,12 @@ pub enum SettingsError {
     /// The requested time span or output times are not usable.
     #[error("invalid time span: {0}")]
     TimeSpan(String),
+    /// Incremental stepping without a started session (never started, or closed by an error):
+    /// call `Driver::start` first.
+    #[error(
+        "the driver has no state to step from: call Driver::start first (again after a failure)"
+    )]
+    NotStarted,
 }
 
 /// An error raised while integrating. Each variant carries the time \[s\] where it happened.

@@ -17,7 +17,7 @@ use flexkane_integrators::{SecondOrderSystem, SystemError};
 use nalgebra::{DMatrix, DVector};
 
 use super::inputs::{TorqueInput, ZeroTorque};
-use crate::kane::{self, Data};
+use crate::kane::{self, Data, DynamicsError};
 use crate::model::{CoordKind, Model};
 
 /// A prescribed motion of one coordinate: position [rad or m], speed and acceleration at `t`.
@@ -142,13 +142,14 @@ impl<'m> RobotSystem<'m> {
         }
     }
 
-    fn finite(&self, what: &str, x: &DVector<f64>) -> Result<(), SystemError> {
+    fn finite(&self, what: &'static str, x: &DVector<f64>) -> Result<(), SystemError> {
         match x.iter().position(|v| !v.is_finite()) {
             None => Ok(()),
-            Some(i) => Err(SystemError::NonFinite(format!(
-                "{what} of coordinate \"{}\" is not finite",
-                self.model.coordinates.names[i]
-            ))),
+            Some(i) => Err(SystemError::NonFiniteCoordinate {
+                quantity: what,
+                coordinate: i,
+                name: self.model.coordinates.names[i].clone(),
+            }),
         }
     }
 }
@@ -212,7 +213,12 @@ impl SecondOrderSystem for RobotSystem<'_> {
                 &self.held_accel,
             )
         };
-        let acc = r.map_err(|e| SystemError::MassMatrix(e.to_string()))?;
+        let acc = r.map_err(|e| match e {
+            DynamicsError::NotPositiveDefinite { index, name, pivot } => {
+                SystemError::NotPositiveDefinite { index, name, pivot }
+            }
+            other => SystemError::InvalidState(other.to_string()),
+        })?;
         a.copy_from(acc);
         self.finite("acceleration", a)
     }

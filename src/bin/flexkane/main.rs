@@ -26,7 +26,9 @@ Exit codes:
   4  a simulation stopped early (integrator failure, non-finite state, Ctrl-C,
      a collision with stop_on_collision); the rows computed so far are kept and
      summary.json says why
-  5  `track`: a threshold of the scenario was exceeded";
+  5  `track`: a threshold of the scenario was exceeded
+  6  the controller failed or returned a non-finite output (stop kind
+     controller_failure in summary.json; rows so far are kept)";
 
 /// Simulate robots with flexible links and flexible joints (Kane's method, assumed modes).
 #[derive(Debug, Parser)]
@@ -66,7 +68,8 @@ enum Command {
     /// List the built-in integrators with order, adaptivity and requirements.
     Integrators,
     /// A trajectory-tracking study: states.csv, tracking.csv, metrics in summary.json.
-    /// Exit code 5 when a threshold is exceeded, 4 when the run stops early.
+    /// Exit code 5 when a threshold is exceeded, 4 when the run stops early, 6 when the
+    /// controller fails.
     #[command(after_help = EXIT_CODES)]
     Track(track::TrackArgs),
 }

@@ -6,11 +6,13 @@ use std::process::ExitCode;
 
 use clap::Args;
 use flexkane::sim::job::JobError;
+use flexkane::sim::scenario::Runner;
 use flexkane::sim::track::{run_tracking, TrackOptions};
 use flexkane::sim::Scenario;
 
+use crate::common::out;
 use crate::common::{report_load_error, EXIT_INVALID};
-use crate::simulate::EXIT_RUN_FAILED;
+use crate::simulate::RunOverrides;
 
 /// Exit code when a threshold of the scenario is exceeded.
 pub const EXIT_THRESHOLD: u8 = 5;
@@ -22,15 +24,10 @@ pub struct TrackArgs {
     /// `allocation` and `thresholds`.
     #[arg(value_name = "SCENARIO.yaml")]
     pub scenario: PathBuf,
-    /// Output directory (overrides the scenario's).
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
-    /// Simulated duration \[s\] (overrides the scenario's).
-    #[arg(long = "t-end", value_name = "T")]
-    pub t_end: Option<f64>,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
+    /// The run overrides, as `simulate` takes them (`--tau` torques act as a disturbance on
+    /// top of the controller's).
+    #[command(flatten)]
+    pub run: RunOverrides,
 }
 
 /// Run `flexkane track`.
@@ -42,24 +39,28 @@ pub fn run(args: &TrackArgs) -> ExitCode {
             return ExitCode::from(EXIT_INVALID);
         }
     };
-    if let Some(d) = &args.out {
-        s.output.dir = d.clone();
-    }
-    if let Some(t) = args.t_end {
-        s.duration = t;
+    let mut overrides = serde_json::Map::new();
+    args.run.apply(&mut s, &mut overrides);
+    let checked = s
+        .check_blocks(&args.scenario, Runner::Track)
+        .and_then(|()| s.validate(&args.scenario));
+    if let Err(e) = checked {
+        eprintln!("{e}");
+        return ExitCode::from(EXIT_INVALID);
     }
     let stop = crate::common::stop_on_ctrl_c();
-    let bar = crate::common::Progress::new(args.quiet);
+    let bar = crate::common::Progress::new(args.run.quiet);
     let mut progress = |t: f64, t_end: f64| bar.update(t, t_end);
     let opts = TrackOptions {
         stop: Some(&stop),
         progress: Some(&mut progress),
+        overrides,
     };
     let result = run_tracking(&s, Some(args.scenario.clone()), opts);
     bar.finish();
     match result {
         Ok(r) => {
-            println!(
+            out!(
                 "{}: {} s simulated in {:.3} s wall; stop: {}",
                 r.dir.display(),
                 r.summary.final_time,
@@ -68,34 +69,37 @@ pub fn run(args: &TrackArgs) -> ExitCode {
             );
             if let Some(m) = &r.metrics {
                 for (k, j) in m.joints.iter().enumerate() {
-                    println!(
+                    out!(
                         "{j}: rms error {:.3e} rad, max error {:.3e} rad",
-                        m.rms_error[k], m.max_error[k]
+                        m.rms_error[k],
+                        m.max_error[k]
                     );
                 }
                 for (k, l) in m.links.iter().enumerate() {
-                    println!(
+                    out!(
                         "{l}: max tip {:.3e} m, residual vibration (RMS tip after t = {} s) {:.3e} m",
                         m.max_tip_deflection[k], m.motion_end, m.residual_tip_rms[k]
                     );
                 }
                 for (k, a) in m.actuators.iter().enumerate() {
-                    println!("{a}: time at effort limit {:.3} s", m.time_at_limit[k]);
+                    out!("{a}: time at effort limit {:.3} s", m.time_at_limit[k]);
                 }
-                println!(
+                out!(
                     "control ticks {}, QP failures {}, statuses {:?}",
-                    m.ticks, m.qp_failures, m.qp_status
+                    m.ticks,
+                    m.qp_failures,
+                    m.qp_status
                 );
             }
             for e in &r.exceeded {
                 eprintln!("threshold exceeded: {e}");
             }
-            if !r.summary.stop.is_completed() {
+            if let Some(code) = crate::common::stop_exit_code(&r.summary.stop) {
                 eprintln!(
-                    "the run stopped early: {} (rows so far are kept)",
-                    r.summary.stop
+                    "the run stopped early at t = {} s: {} (rows so far are kept)",
+                    r.summary.final_time, r.summary.stop
                 );
-                ExitCode::from(EXIT_RUN_FAILED)
+                ExitCode::from(code)
             } else if !r.exceeded.is_empty() {
                 ExitCode::from(EXIT_THRESHOLD)
             } else {
