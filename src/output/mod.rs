@@ -81,6 +81,7 @@
 
 pub mod csv;
 pub mod plot;
+pub mod replay;
 pub mod summary;
 
 use std::path::PathBuf;

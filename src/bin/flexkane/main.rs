@@ -7,6 +7,7 @@ mod check;
 mod collide;
 mod common;
 mod dynamics;
+mod replay;
 mod simulate;
 mod sweep;
 mod track;
@@ -69,6 +70,11 @@ enum Command {
     /// Exit code 5 when a threshold is exceeded, 4 when the run stops early.
     #[command(after_help = EXIT_CODES)]
     Track(track::TrackArgs),
+    /// A run directory as one self-contained HTML file: the robot in 3D, flexible links drawn
+    /// bent, the rigid ghost, contacts, the reference trail, a time slider (open it in a browser;
+    /// `#t=SECONDS` opens it at that time).
+    #[command(after_help = EXIT_CODES)]
+    Replay(replay::ReplayArgs),
 }
 
 fn main() -> ExitCode {
@@ -83,5 +89,6 @@ fn main() -> ExitCode {
         Command::Collide(args) => collide::run(&args),
         Command::Integrators => simulate::run_integrators(),
         Command::Track(args) => track::run(&args),
+        Command::Replay(args) => replay::run(&args),
     }
 }

@@ -218,6 +218,9 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
             for f in &r.files {
                 println!("wrote {}", f.display());
             }
+            if scenario.output.plots {
+                crate::replay::hook(&r.dir, &scenario.package_paths);
+            }
             let rigid_ok = r.rigid.as_ref().is_none_or(|x| x.stop.is_completed());
             if r.completed() && rigid_ok {
                 ExitCode::SUCCESS

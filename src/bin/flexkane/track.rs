@@ -87,6 +87,9 @@ pub fn run(args: &TrackArgs) -> ExitCode {
                     m.ticks, m.qp_failures, m.qp_status
                 );
             }
+            if s.output.plots {
+                crate::replay::hook(&r.dir, &s.package_paths);
+            }
             for e in &r.exceeded {
                 eprintln!("threshold exceeded: {e}");
             }
