@@ -297,8 +297,8 @@
   function resetCamera() {
     cam.target = center.slice();
     cam.yaw = -Math.PI / 2 + 0.6;
-    cam.pitch = 0.35;
-    cam.dist = radius / Math.sin(0.4) * 1.05;
+    cam.pitch = 0.3;
+    cam.dist = radius / Math.sin(0.4) * 0.8;
   }
   resetCamera();
 
@@ -361,7 +361,7 @@
       gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
       gl.depthMask(false);
       ghostParts.forEach(function (g) {
-        drawMesh(g.mesh, poseMatrix(bodyPose(ghostPoses, frame, g.body)), [0.3, 0.45, 0.75, 0.28]);
+        drawMesh(g.mesh, poseMatrix(bodyPose(ghostPoses, frame, g.body)), [0.15, 0.4, 0.95, 0.33]);
       });
       gl.depthMask(true);
       gl.disable(gl.BLEND);
@@ -524,14 +524,25 @@
   canvas.addEventListener('dblclick', function () { resetCamera(); render(); });
 
   // #t=SECONDS opens the replay at that time, paused; without it the replay plays.
+  // Optional: &mag=1|5|20 (deflection magnification), &view=YAW,PITCH,DIST (camera [rad, rad,
+  // m] about the scene centre). Only numbers are read from the fragment.
+  function hashParam(name) {
+    var m = new RegExp('(?:^#|[#&])' + name + '=([-+0-9.eE,]+)').exec(location.hash);
+    return m ? m[1].split(',').map(parseFloat) : null;
+  }
   function hashTime() {
-    var m = /(?:^#|[#&])t=([-+0-9.eE]+)/.exec(location.hash);
-    var t = m ? parseFloat(m[1]) : NaN;
-    return isFinite(t) ? t : null;
+    var mag = hashParam('mag');
+    if (mag && [1, 5, 20].indexOf(mag[0]) >= 0) { state.mag = mag[0]; $('mag').value = String(mag[0]); }
+    var view = hashParam('view');
+    if (view && view.length === 3 && view.every(isFinite) && view[2] > 0) {
+      cam.yaw = view[0]; cam.pitch = Math.max(-1.55, Math.min(1.55, view[1])); cam.dist = view[2];
+    }
+    var t = hashParam('t');
+    return t && isFinite(t[0]) ? t[0] : null;
   }
   function selfTest() {
     var out = {
-      t: times[state.frame], frame: state.frame, frames: nFrames, stride: S.stride,
+      t: times[state.frame], frame: state.frame, mag: state.mag, frames: nFrames, stride: S.stride,
       webgl: !!gl, links: S.links, drawn_parts: parts.map(function (p) { return p.link; }),
       triangles: drawnTriangles, tips: {}, init_ms: Math.round(performance.now() - started),
       resources: performance.getEntriesByType('resource').length, csp_violations: violations,
