@@ -156,7 +156,7 @@ fn no_plots_writes_no_replay_and_max_frames_decimates() {
         "50",
     ]);
     assert_eq!(code, 0, "{out}\n{err}");
-    assert!(out.contains("every 5th of 201 rows"), "{out}");
+    assert!(out.contains("stride 5: one in 5 of 201 rows"), "{out}");
     let s = scene(&std::fs::read_to_string(&f).unwrap());
     assert_eq!(
         (s["rows"].as_u64(), s["stride"].as_u64()),

@@ -255,7 +255,7 @@
     return part;
   });
   var obstacles = S.obstacles.map(function (o) {
-    return { name: o.name, mesh: makeMesh(f32(o.positions), u32(o.indices), false) };
+    return { name: o.name, plane: o.plane, mesh: makeMesh(f32(o.positions), u32(o.indices), false) };
   });
   var trail = S.reference ? f32(S.reference.points) : null;
   var marker = (function () { // a small octahedron for the reference's current point
@@ -348,7 +348,7 @@
       }
     });
     obstacles.forEach(function (o) {
-      drawMesh(o.mesh, IDENTITY, hot[o.name] ? HIGHLIGHT : [0.55, 0.5, 0.42, 1]);
+      drawMesh(o.mesh, IDENTITY, hot[o.name] ? HIGHLIGHT : o.plane ? [0.86, 0.86, 0.83, 1] : [0.6, 0.52, 0.4, 1]);
     });
     if (trail && $('trail').checked) {
       drawLines(trail, gl.LINE_STRIP, [0.1, 0.45, 0.9, 1]);
@@ -429,7 +429,8 @@
     (S.ghost ? '\nghost: the rigid counterpart' : '') +
     (S.reference ? '\nblue trail: reference, ' + S.reference.link + ' tool point' : '') +
     (S.obstacles.length ? '\nobstacles: ' + S.obstacles.map(function (o) { return o.name; }).join(', ') : ''));
-  text($('stride'), S.stride > 1 ? 'decimated: every ' + S.stride + 'th of ' + S.rows + ' samples shown'
+  text($('stride'), S.stride > 1 ? 'decimated for display: stride ' + S.stride + ' (one in ' + S.stride +
+    ' of ' + S.rows + ' samples shown)'
     : 'all ' + S.rows + ' samples shown');
   var wl = $('warnings');
   S.warnings.forEach(function (w) { var li = document.createElement('li'); li.textContent = w; wl.appendChild(li); });

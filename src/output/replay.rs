@@ -332,7 +332,7 @@ pub fn build_replay(
     // Obstacles.
     let obstacles = scenario
         .as_ref()
-        .map(|s| obstacles(s, &package_paths, &mut warnings))
+        .map(|s| obstacles(s, robot_scale(model), &package_paths, &mut warnings))
         .unwrap_or_default();
 
     let scene = json!({
@@ -851,9 +851,12 @@ fn sphere(r: f64, lat: usize, _lon: usize) -> TriangleMesh {
     revolve(&profile)
 }
 
-/// Weld coincident vertices, then split every triangle 1-to-4 at its edge midpoints until no
-/// edge spans more than `h` along `axis` (at most 6 rounds and 400 000 triangles), so a coarse
-/// mesh on a flexible link bends with its beam.
+/// Weld coincident vertices, then split at its midpoint every edge that spans more than `h`
+/// along `axis`, re-triangulating each triangle by how many of its edges were split (1 → 2,
+/// 2 → 3, 3 → 4 triangles; a split edge is split in both its triangles, so no crack opens);
+/// repeated until no edge is longer than `h` along the axis, at most 8 rounds and while the mesh
+/// has under 100 000 triangles. A coarse mesh on a flexible link then bends with its beam, and
+/// only where it is long along the beam does it grow.
 fn subdivide_along(mesh: TriangleMesh, axis: &Vector3<f64>, h: f64) -> TriangleMesh {
     // Weld (STL files repeat every vertex per triangle).
     let mut map: HashMap<[u64; 3], u32> = HashMap::new();
@@ -872,29 +875,55 @@ fn subdivide_along(mesh: TriangleMesh, axis: &Vector3<f64>, h: f64) -> TriangleM
         .iter()
         .map(|t| t.map(|i| remap[i as usize]))
         .collect();
-    for _ in 0..6 {
-        let span = |a: u32, b: u32| (verts[a as usize] - verts[b as usize]).dot(axis).abs();
-        let longest = tris
-            .iter()
-            .map(|t| span(t[0], t[1]).max(span(t[1], t[2])).max(span(t[2], t[0])))
-            .fold(0.0, f64::max);
-        if longest <= h || tris.len() * 4 > 400_000 {
+    for _ in 0..8 {
+        if tris.len() >= 100_000 {
             break;
         }
         let mut mids: HashMap<(u32, u32), u32> = HashMap::new();
-        let mut next = Vec::with_capacity(tris.len() * 4);
+        let mut next = Vec::with_capacity(tris.len() * 2);
         for t in &tris {
-            let mut mid = |a: u32, b: u32| {
-                let key = (a.min(b), a.max(b));
-                *mids.entry(key).or_insert_with(|| {
-                    verts.push((verts[a as usize] + verts[b as usize]) * 0.5);
-                    (verts.len() - 1) as u32
-                })
+            let mut m = [None; 3]; // m[k]: midpoint of edge (t[k], t[k+1])
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                let span = (verts[a as usize] - verts[b as usize]).dot(axis).abs();
+                if span > h {
+                    let key = (a.min(b), a.max(b));
+                    m[k] = Some(*mids.entry(key).or_insert_with(|| {
+                        verts.push((verts[a as usize] + verts[b as usize]) * 0.5);
+                        (verts.len() - 1) as u32
+                    }));
+                }
+            }
+            let n = m.iter().flatten().count();
+            // Rotate so that the pattern is canonical: one split on edge 0, two on edges 0, 1.
+            let r = match n {
+                1 => (0..3).find(|&k| m[k].is_some()).unwrap_or(0),
+                2 => (0..3).find(|&k| m[(k + 2) % 3].is_none()).unwrap_or(0),
+                _ => 0,
             };
-            let (ab, bc, ca) = (mid(t[0], t[1]), mid(t[1], t[2]), mid(t[2], t[0]));
-            next.extend([[t[0], ab, ca], [ab, t[1], bc], [ca, bc, t[2]], [ab, bc, ca]]);
+            let v = |k: usize| t[(k + r) % 3];
+            let mm = |k: usize| m[(k + r) % 3].unwrap_or(0);
+            match n {
+                0 => next.push(*t),
+                1 => next.extend([[v(0), mm(0), v(2)], [mm(0), v(1), v(2)]]),
+                2 => next.extend([
+                    [mm(0), v(1), mm(1)],
+                    [v(0), mm(0), mm(1)],
+                    [v(0), mm(1), v(2)],
+                ]),
+                _ => next.extend([
+                    [v(0), mm(0), mm(2)],
+                    [mm(0), v(1), mm(1)],
+                    [mm(2), mm(1), v(2)],
+                    [mm(0), mm(1), mm(2)],
+                ]),
+            }
         }
+        let done = mids.is_empty();
         tris = next;
+        if done {
+            break;
+        }
     }
     TriangleMesh {
         vertices: verts,
@@ -1062,6 +1091,7 @@ fn read_reference(
 /// The scenario's collision obstacles as world-frame meshes.
 fn obstacles(
     s: &crate::sim::Scenario,
+    scale: f64,
     package_paths: &[PathBuf],
     warnings: &mut Vec<String>,
 ) -> Vec<Value> {
@@ -1098,9 +1128,12 @@ fn obstacles(
                     UnitQuaternion::rotation_between(&Vector3::z(), &n).unwrap_or_else(|| {
                         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
                     });
-                let mut m = box_mesh(Vector3::new(20.0, 20.0, 1e-3), [1, 1, 1]);
+                // Drawn as a thin square slab of side 6 × the robot's size, its top 3 mm under
+                // the surface (clear of the floor grid).
+                let half = 3.0 * scale;
+                let mut m = box_mesh(Vector3::new(half, half, 1e-3), [1, 1, 1]);
                 for v in &mut m.vertices {
-                    *v = rot * (*v - Vector3::new(0.0, 0.0, 1e-3));
+                    *v = rot * (*v - Vector3::new(0.0, 0.0, 4e-3));
                 }
                 Some(m)
             }
@@ -1128,7 +1161,13 @@ fn obstacles(
             .flat_map(|v| [v.x as f32, v.y as f32, v.z as f32])
             .collect();
         let idx: Vec<u32> = m.triangles.iter().flatten().copied().collect();
-        out.push(json!({ "name": o.name, "positions": b64_f32(&pos), "indices": b64_u32(&idx) }));
+        let plane = matches!(o.shape, ObstacleShape::HalfSpace { .. });
+        out.push(json!({
+            "name": o.name,
+            "plane": plane,
+            "positions": b64_f32(&pos),
+            "indices": b64_u32(&idx),
+        }));
     }
     out
 }
@@ -1262,7 +1301,11 @@ pub fn describe(r: &ReplayReport) -> String {
         r.frames
     );
     if r.stride > 1 {
-        let _ = write!(s, ", every {}th of {} rows", r.stride, r.rows);
+        let _ = write!(
+            s,
+            ", stride {}: one in {} of {} rows",
+            r.stride, r.stride, r.rows
+        );
     }
     s.push(')');
     s
