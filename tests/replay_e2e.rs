@@ -9,7 +9,9 @@
 //!   geometry) is where `states.csv` puts it: the tip in world coordinates from the row's
 //!   coordinates (`kane::forward_kinematics`, `kane::tip_deflections`), whose beam-frame
 //!   components are the row's `tip.<link>.y|z` columns — to 1 mm; the deflection there is large
-//!   (tens of centimetres), so an undeformed drawing would fail;
+//!   (tens of centimetres), so an undeformed drawing would fail; with the paper's linear beam
+//!   kinematics (`paper_flex.yaml`) and with the library's default second-order kinematics
+//!   (`paper_flex_defaults.yaml`, where the tip also moves back by its foreshortening);
 //! - no request left the page: no resource-timing entry and no Content-Security-Policy
 //!   violation (the policy is `default-src 'none'`, so a request would be both blocked and
 //!   reported);
@@ -195,12 +197,23 @@ fn simulate(args: &[&str]) {
 }
 
 fn paper_fall(exe: &Path) {
-    let dir = tmp("replay_e2e_fall");
+    // The paper's files (linear beam kinematics, eq. 6), 10 s with the rigid ghost.
+    check_fall(exe, "paper_flex.yaml", "10", &[2.5, 6.0], true);
+    // The library's default second-order kinematics (the tip also moves back along the beam
+    // by its foreshortening): the page draws what the library computes.
+    check_fall(exe, "paper_flex_defaults.yaml", "3", &[2.5], false);
+}
+
+fn check_fall(exe: &Path, flex: &str, t_end: &str, at: &[f64], screenshots: bool) {
+    let dir = tmp(&format!("replay_e2e_fall_{flex}"));
+    let flex_path = root().join("robots/paper").join(flex);
     simulate(&[
         "simulate",
         "robots/paper/fall.yaml",
+        "--flex",
+        flex_path.to_str().unwrap(),
         "--t-end",
-        "10",
+        t_end,
         "--compare-rigid",
         "--quiet",
         "--out",
@@ -210,7 +223,7 @@ fn paper_fall(exe: &Path) {
     let robot = load_robot(
         &root().join("robots/paper/paper.urdf"),
         &LoadOptions {
-            flexibility: Some(root().join("robots/paper/paper_flex.yaml")),
+            flexibility: Some(flex_path),
             ..Default::default()
         },
     )
@@ -220,9 +233,9 @@ fn paper_fall(exe: &Path) {
     let times = states.column("t").unwrap();
     let mut data = Data::new(&model);
     let mut shots = Vec::new();
-    for t in [2.5, 6.0] {
+    for &t in at {
         let (st, _) = self_test(exe, &page, t);
-        println!("replay_e2e: t = {t} s: {st}");
+        println!("replay_e2e: {flex}: t = {t} s: {st}");
         assert_eq!(st["t"].as_f64(), Some(t), "{st}");
         assert_eq!(st["webgl"], true, "{st}");
         assert_eq!(st["errors"], serde_json::json!([]), "{st}");
@@ -256,6 +269,7 @@ fn paper_fall(exe: &Path) {
             let body = &model.bodies[tip.body];
             let name = &body.links[0].0;
             let modes = body.modes.as_ref().unwrap();
+            let axial = tip.displacement_beam.x;
             let y = states.column(&format!("tip.{name}.y")).unwrap()[row];
             let z = states.column(&format!("tip.{name}.z")).unwrap()[row];
             assert!((tip.displacement_beam.y - y).abs() <= 1e-12 * (1.0 + y.abs()));
@@ -274,15 +288,21 @@ fn paper_fall(exe: &Path) {
             );
             let err = (drawn - expected).norm();
             println!(
-                "replay_e2e: t = {t} s, {name}: tip drawn {drawn:?}, states.csv {expected:?}: \
-                 {:.3} mm apart; deflection {:.3} m",
+                "replay_e2e: {flex}: t = {t} s, {name}: tip drawn {:?}, from states.csv {:?}: \
+                 {:.3} mm apart; deflection {:.3} m (axial {:.1} mm)",
+                drawn.as_slice(),
+                expected.as_slice(),
                 err * 1e3,
-                (expected - undeformed).norm()
+                (expected - undeformed).norm(),
+                axial * 1e3
             );
             assert!(err <= 1e-3, "{name} at t = {t}: drawn tip {err} m off");
             if name == "link2" {
                 assert!((expected - undeformed).norm() > 0.05);
             }
+        }
+        if !screenshots {
+            continue;
         }
         let file = dir.join(format!("screenshot_{t}.png"));
         let (w, h, rgb) = screenshot(exe, &page, t, &file);
@@ -294,6 +314,9 @@ fn paper_fall(exe: &Path) {
         );
         assert!(ink > 0.002, "{} shows no robot", file.display());
         shots.push(rgb);
+    }
+    if !screenshots {
+        return;
     }
     let differ = shots[0]
         .chunks(3)
