@@ -390,6 +390,8 @@
     pctx.strokeStyle = '#bbb'; pctx.lineWidth = 1;
     pctx.beginPath(); pctx.moveTo(l, Y(0)); pctx.lineTo(W - r, Y(0)); pctx.stroke();
     pctx.strokeRect(l, tp, W - l - r, H - tp - bt);
+    pctx.fillStyle = '#333';
+    pctx.fillText('tip deflection [m], beam y and z', W / 2 - 70, H - 6);
     pctx.fillText('+' + ymax.toPrecision(2) + ' m', 2, tp + 8);
     pctx.fillText('\u2212' + ymax.toPrecision(2) + ' m', 2, H - bt);
     pctx.fillText(t0.toFixed(1) + ' s', l, H - 6);
@@ -407,7 +409,7 @@
         }
         pctx.stroke();
         pctx.fillStyle = col;
-        var label = 'tip ' + t.link + (c ? ' z' : ' y');
+        var label = t.link + (c ? ' z' : ' y');
         pctx.fillText(label, legendX, 12);
         legendX += pctx.measureText(label).width + 10;
       });
@@ -488,7 +490,7 @@
   $('trail').addEventListener('change', render);
   window.addEventListener('resize', render);
   window.addEventListener('keydown', function (e) {
-    if (e.target && e.target.tagName === 'SELECT') return;
+    if (e.target && (e.target.tagName === 'SELECT' || e.target.tagName === 'INPUT')) return;
     if (e.key === ' ') { setPlaying(!state.playing); e.preventDefault(); }
     if (e.key === 'ArrowRight') { setPlaying(false); show(state.frame + 1); }
     if (e.key === 'ArrowLeft') { setPlaying(false); show(state.frame - 1); }

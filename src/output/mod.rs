@@ -71,6 +71,12 @@
 //! - `flexkane plot states.csv --columns a,b` ([`plot::plot_columns`]) — one panel per named
 //!   column vs t, to `<stem>.png` / `<stem>.svg`.
 //!
+//! ## `replay.html` ([`replay::REPLAY_HTML`], [`replay::write_replay`])
+//! One self-contained HTML page with a 3D replay of the run (robot geometry, flexible links drawn
+//! bent from the beam kinematics, the rigid ghost, contacts, the reference trail, a time slider
+//! and a tip-deflection plot); written beside the plots by `simulate` and `track`, or by
+//! `flexkane replay RUN_DIR`. `#t=SECONDS` opens it paused at that time.
+//!
 //! ## Other tables ([`csv::TableWriter`], same number format)
 //! - `tracking.csv` (trajectory tracking): `t`, then per joint the reference, the error, the
 //!   desired and the allocated torque, and the QP status.
