@@ -163,14 +163,7 @@ fn second_order_cantilever_against_the_elastica() {
     // ~19 %; both grow as α² (the elastica's next order), which the second-order kinematics
     // leaves out.
     let (ev, errv, errh) = rows[1];
-    assert!(
-        ev > 0.09 && errv.abs() < 0.025 && errh.abs() < 0.05,
-        "{:?}",
-        rows[1]
-    );
+    assert!(ev > 0.09 && errv.abs() < 0.025 && errh.abs() < 0.05, "{:?}", rows[1]);
     let growth = rows[3].1 / rows[1].1;
-    assert!(
-        (3.0..5.0).contains(&growth),
-        "error growth {growth} (α² predicts 4)"
-    );
+    assert!((3.0..5.0).contains(&growth), "error growth {growth} (α² predicts 4)");
 }

@@ -74,16 +74,11 @@ fn undamped_fall_with_second_order_kinematics_conserves_energy_over_10_s() {
     for rtol in [1e-6, 1e-8] {
         let e = energies(&model, 10.0, rtol);
         let drift = e.iter().map(|x| (x - e[0]).abs()).fold(0.0, f64::max) / e[0].abs();
-        println!(
-            "second-order kinematics, rtol {rtol:e}: relative energy drift over 10 s {drift:.3e}"
-        );
+        println!("second-order kinematics, rtol {rtol:e}: relative energy drift over 10 s {drift:.3e}");
         drifts.push(drift);
     }
     assert!(drifts[1] < 1e-7, "{drifts:?}");
-    assert!(
-        drifts[1] < drifts[0] / 10.0,
-        "drift does not fall with the tolerance: {drifts:?}"
-    );
+    assert!(drifts[1] < drifts[0] / 10.0, "drift does not fall with the tolerance: {drifts:?}");
 }
 
 #[test]

@@ -78,10 +78,7 @@ fn worst(ours: &Table, reference: &Table, column: &str, t_max: f64) -> (f64, f64
         if t[i] > t_max + 1e-9 {
             break;
         }
-        assert!(
-            (ot[i] - t[i]).abs() < 1e-9,
-            "{column}: time grids differ at row {i}"
-        );
+        assert!((ot[i] - t[i]).abs() < 1e-9, "{column}: time grids differ at row {i}");
         e = e.max((a[i] - r[i]).abs());
         if let Some(err) = err {
             own = own.max(err[i]);
@@ -106,9 +103,7 @@ fn check(case: &str, ours: &Table, columns: &[&str], t_max: f64, tol: f64) {
         let (e, own) = worst(ours, &reference, c, t_max);
         println!("{case:>18} {c:<14} worst error {e:7.3} % of peak (reference's own {own:.3} %), t ≤ {t_max} s");
         if !(e <= tol) || !(own < 0.5 * tol) {
-            failures.push(format!(
-                "{c}: {e:.3} % (reference {own:.3} %), bound {tol} %"
-            ));
+            failures.push(format!("{c}: {e:.3} % (reference {own:.3} %), bound {tol} %"));
         }
     }
     assert!(failures.is_empty(), "{case}: {failures:?}");
@@ -147,42 +142,20 @@ fn paper_robot_brakes_on_full_gravity() {
     let mut args = PAPER.to_vec();
     args.extend(["--motors-locked", "--t-end", "10"]);
     let ours = simulate("locked_g1", &args);
-    check(
-        "paper_locked_g1",
-        &ours,
-        &["tip.link1.z", "tip.link2.z"],
-        10.0,
-        1.0,
-    );
+    check("paper_locked_g1", &ours, &["tip.link1.z", "tip.link2.z"], 10.0, 1.0);
 }
 
 #[test]
 fn paper_robot_brakes_on_tenth_gravity() {
     let mut args = PAPER.to_vec();
-    args.extend([
-        "--motors-locked",
-        "--t-end",
-        "10",
-        "--gravity",
-        "0,0,-0.981",
-    ]);
+    args.extend(["--motors-locked", "--t-end", "10", "--gravity", "0,0,-0.981"]);
     let ours = simulate("locked_g01", &args);
-    check(
-        "paper_locked_g01",
-        &ours,
-        &["tip.link1.z", "tip.link2.z"],
-        10.0,
-        0.5,
-    );
+    check("paper_locked_g01", &ours, &["tip.link1.z", "tip.link2.z"], 10.0, 0.5);
 }
 
 #[test]
 fn paper_fall_every_tip_component() {
-    let mut args = vec![
-        "robots/paper/fall.yaml",
-        "--flex",
-        "robots/paper/paper_flex_defaults.yaml",
-    ];
+    let mut args = vec!["robots/paper/fall.yaml", "--flex", "robots/paper/paper_flex_defaults.yaml"];
     args.extend(["--t-end", "3"]);
     let ours = simulate("fall_g1", &args);
     check("paper_fall_g1", &ours, TIPS, 3.0, 1.0);

@@ -27,11 +27,15 @@ fn chain() -> Model {
     let beam1 = Beam::along_x(1.0, 30.0, 2.0, 2, 2);
     let modes1 = BeamModes::new(&beam1, TipLoad::default());
     let j1 = Joint::revolute("j1", at(0.0, 0.0, 0.3), Vector3::z());
-    b.add_body(BodySpec::new("link1", 0, j1, line_mass_inertia(&beam1, &modes1)).with_beam(beam1));
+    b.add_body(
+        BodySpec::new("link1", 0, j1, line_mass_inertia(&beam1, &modes1)).with_beam(beam1),
+    );
     let beam2 = Beam::along_x(0.8, 12.0, 1.5, 1, 2);
     let modes2 = BeamModes::new(&beam2, TipLoad::default());
     let j2 = Joint::revolute("j2", at(1.0, 0.0, 0.0), Vector3::y());
-    b.add_body(BodySpec::new("link2", 1, j2, line_mass_inertia(&beam2, &modes2)).with_beam(beam2));
+    b.add_body(
+        BodySpec::new("link2", 1, j2, line_mass_inertia(&beam2, &modes2)).with_beam(beam2),
+    );
     let j3 = Joint::fixed("tip", at(0.8, 0.0, 0.0));
     let payload = RigidInertia {
         mass: 0.7,
@@ -74,13 +78,9 @@ fn brute_energy(model: &Model, q: &DVector<f64>, v: &DVector<f64>) -> (f64, f64)
     let qp = q + v * h;
     let qm = q - v * h;
     let pp = points(model, &mut data, &qp);
-    let poses_p: Vec<_> = (0..model.bodies.len())
-        .map(|i| data.pose_world(i))
-        .collect();
+    let poses_p: Vec<_> = (0..model.bodies.len()).map(|i| data.pose_world(i)).collect();
     let pm = points(model, &mut data, &qm);
-    let poses_m: Vec<_> = (0..model.bodies.len())
-        .map(|i| data.pose_world(i))
-        .collect();
+    let poses_m: Vec<_> = (0..model.bodies.len()).map(|i| data.pose_world(i)).collect();
     let p0 = points(model, &mut data, q);
     let (mut kin, mut pot) = (0.0, 0.0);
     for (i, b) in model.bodies.iter().enumerate() {
@@ -98,11 +98,7 @@ fn brute_energy(model: &Model, q: &DVector<f64>, v: &DVector<f64>) -> (f64, f64)
             let vc = (poses_p[i] * c - poses_m[i] * c) / (2.0 * h);
             let dr = (poses_p[i].rotation * poses_m[i].rotation.inverse()).scaled_axis();
             let omega = dr / (2.0 * h);
-            let r = data
-                .pose_world(i)
-                .rotation
-                .to_rotation_matrix()
-                .into_inner();
+            let r = data.pose_world(i).rotation.to_rotation_matrix().into_inner();
             let ic = r * b.inertia.inertia_com * r.transpose();
             kin += 0.5 * b.inertia.mass * vc.norm_squared() + 0.5 * omega.dot(&(ic * omega));
             let cw = data.pose_world(i) * c;
@@ -181,9 +177,7 @@ fn payload_hangs_at_the_foreshortened_tip() {
     // The foreshortening itself: −½ ∫|w′|², checked against the tip-deflection output.
     let u = modes.foreshortening(modes.length, e);
     assert!(u < -1e-3, "foreshortening {u}");
-    let tip = kane::tip_deflections(&model, &q)
-        .find(|t| t.body == 2)
-        .unwrap();
+    let tip = kane::tip_deflections(&model, &q).find(|t| t.body == 2).unwrap();
     assert_relative_eq!(tip.displacement_beam.x, u, epsilon = 1e-12);
 }
 

@@ -885,10 +885,7 @@ fn beam_for(
         mass_per_length,
         modes_y,
         modes_z,
-        mode_shape: lf
-            .mode_shape
-            .as_ref()
-            .map_or(ModeShape::default(), |m| m.value),
+        mode_shape: lf.mode_shape.as_ref().map_or(ModeShape::default(), |m| m.value),
         tip_mass: lf.tip_mass.as_ref().map(|m| m.value),
         tip_inertia: lf.tip_inertia.as_ref().map(|m| m.value),
         damping_ratio: lf.damping_ratio.as_ref().map_or(0.0, |d| d.value),

@@ -131,10 +131,8 @@ impl FlexState {
         }
         if !modes.is_second_order() {
             self.s = s;
-            self.istar = io + Matrix3::identity() * (2.0 * pe.trace() + dm.trace())
-                - pe
-                - pe.transpose()
-                - dm;
+            self.istar =
+                io + Matrix3::identity() * (2.0 * pe.trace() + dm.trace()) - pe - pe.transpose() - dm;
             return;
         }
         // Second-order (foreshortening) parts.

@@ -245,12 +245,12 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
                     rr += fs.r[(j, k)] * edd[j];
                 }
                 let cor = y1.cross(&dk) + fs.coriolis_extra(modes, k, ed);
-                data.pass[ms + k] +=
-                    et.dot(&acc) + fs.hk[k].dot(&alpha) + omega.dot(&(fs.w[k] * omega))
-                        - w2 * fs.trw[k]
-                        + 2.0 * omega.dot(&cor)
-                        + rr
-                        + fs.quart[k];
+                data.pass[ms + k] += et.dot(&acc) + fs.hk[k].dot(&alpha)
+                    + omega.dot(&(fs.w[k] * omega))
+                    - w2 * fs.trw[k]
+                    + 2.0 * omega.dot(&cor)
+                    + rr
+                    + fs.quart[k];
             }
             let (s, istar) = (fs.s, fs.istar);
             f = acc * m

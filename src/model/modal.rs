@@ -558,18 +558,14 @@ impl BeamModes {
             }
         }
         let ny = beam.modes_y.min(n);
-        let blocks: Vec<std::ops::Range<usize>> =
-            (0..n).map(|k| if k < ny { 0..ny } else { ny..n }).collect();
+        let blocks: Vec<std::ops::Range<usize>> = (0..n)
+            .map(|k| if k < ny { 0..ny } else { ny..n })
+            .collect();
         let second = beam.kinematics == BeamKinematics::SecondOrder && n > 0;
         let fs = if second {
             second_order_integrals(&shapes, &blocks, rho, l, panels)
         } else {
-            (
-                DMatrix::zeros(0, 0),
-                DMatrix::zeros(0, 0),
-                Vec::new(),
-                Vec::new(),
-            )
+            (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0), Vec::new(), Vec::new())
         };
         let mut damping = DMatrix::zeros(n, n);
         for k in 0..n {

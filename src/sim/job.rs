@@ -305,11 +305,12 @@ fn is_undamped(model: &Model, s: &Scenario) -> bool {
         b.joint
             .as_ref()
             .is_some_and(|j| j.damping > 0.0 || j.drive.spring_damping > 0.0)
-            || b.beam.as_ref().is_some_and(|x| {
-                x.damping_ratio > 0.0
-                    || (x.geometric_stiffening
-                        && x.kinematics == crate::model::BeamKinematics::Linear)
-            })
+            || b.beam
+                .as_ref()
+                .is_some_and(|x| {
+                    x.damping_ratio > 0.0
+                        || (x.geometric_stiffening && x.kinematics == crate::model::BeamKinematics::Linear)
+                })
     });
     !damped && s.inputs.torques.values().all(|t| *t == 0.0) && s.inputs.series.is_none()
 }
