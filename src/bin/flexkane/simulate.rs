@@ -244,6 +244,9 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
             for f in &r.files {
                 out!("wrote {}", f.display());
             }
+            if scenario.output.plots {
+                crate::replay::hook(&r.dir, &scenario.package_paths);
+            }
             let code = crate::common::stop_exit_code(&s.stop).or_else(|| {
                 r.rigid
                     .as_ref()
