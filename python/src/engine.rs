@@ -9,7 +9,7 @@
 
 use flexkane::control::{ControlError, Controller, Measurement, RefSample, Reference, Sensing};
 use flexkane::sim::{
-    AdvanceStatus, ConstantTorque, ControlRate, ControlSpec, RobotSystem, Simulator, SimulatorError,
+    ConstantTorque, ControlRate, ControlSpec, RobotSystem, Simulator, SimulatorError, StopReason,
 };
 use flexkane::Model;
 use flexkane_integrators::{Flow, IntegratorConfig, Stats};
@@ -50,15 +50,19 @@ pub struct Stop {
 }
 
 impl Stop {
-    fn of(status: &AdvanceStatus) -> Self {
-        let (kind, message) = match status {
-            AdvanceStatus::Reached => ("completed", String::new()),
-            AdvanceStatus::Interrupted => ("interrupted", String::new()),
-            AdvanceStatus::Failed { message } if message.contains("non-finite") => {
-                ("non_finite", message.clone())
-            }
-            AdvanceStatus::Failed { message } => ("integrator_failure", message.clone()),
-            AdvanceStatus::ControllerFailed { message } => ("controller_failure", message.clone()),
+    fn of(status: &StopReason) -> Self {
+        let kind = match status {
+            StopReason::Completed => "completed",
+            StopReason::Interrupted => "interrupted",
+            StopReason::NonFinite { .. } => "non_finite",
+            StopReason::ControllerFailure { .. } => "controller_failure",
+            StopReason::Collision { .. } => "collision",
+            StopReason::Event { .. } => "event",
+            _ => "integrator_failure",
+        };
+        let message = match status {
+            StopReason::Completed => String::new(),
+            other => other.to_string(),
         };
         Stop { kind, message }
     }
