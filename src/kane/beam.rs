@@ -32,6 +32,10 @@
 //! Cost per evaluation: `O(n_b⁴)` for the quartic terms with `n_b` modes per bending direction,
 //! `O(n²)` otherwise; no allocation.
 
+// The tensor contractions below index several arrays with the same mode indices (e, blocks, the
+// flat tensors): index loops state them as the formulas do.
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use super::so3;
