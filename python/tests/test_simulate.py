@@ -37,8 +37,9 @@ def assert_same_as_cli(cli, tmp_path, path, cli_args, **kwargs):
     summary = json.loads((out / "summary.json").read_text())
     assert r.summary["stop"] == summary["stop"]
     assert r.summary["integrator"] == summary["integrator"]
+    # The CLI run records its own output options (--out, and --no-plots as plots: false).
     assert r.summary["inputs"]["overrides"] == {
-        k: v for k, v in summary["inputs"]["overrides"].items() if k != "out"
+        k: v for k, v in summary["inputs"]["overrides"].items() if k not in ("out", "plots")
     }
     assert r.files == []
     return r, p
