@@ -11,7 +11,7 @@
 //! - [`io::load_robot`]: a URDF plus its flexibility overlay → [`Model`] (diagnostics with file,
 //!   line and element on failure).
 //! - [`kane`]: `forward_dynamics`, `inverse_dynamics`, `mass_matrix`, `energy`, … on
-//!   `(model, data, q, v)`; [`control::gravity`] for gravity compensation.
+//!   `(model, data, q, v)`; [`control::gravity()`] for gravity compensation.
 //! - [`sim::Simulator`]: the one stepper (`advance_to(t)`, a [`control::Controller`] at its own
 //!   rate, a per-sample callback), ending with a [`sim::StopReason`]; [`sim::job`] and
 //!   [`sim::track`] are the `simulate` and `track` studies; [`output`] writes the files.
