@@ -831,3 +831,62 @@ fn long_chains_and_long_cycles_do_not_overflow() {
     assert_eq!(errs.len(), 1, "{e}");
     assert!(errs[0].message.contains("form a cycle"));
 }
+
+/// The `kinematics` key: inline and in YAML, per link and global; a bad value is an error at its
+/// place, `linear` selects the paper's kinematics, and `geometric_stiffening` given with
+/// second-order kinematics is a warning (it has no effect there).
+#[test]
+fn kinematics_key_inline_yaml_and_errors() {
+    let inline = write_tmp(
+        "kin_inline.urdf",
+        &std::fs::read_to_string(data("two_link.urdf"))
+            .unwrap()
+            .replace("modes_y=\"2\"", "modes_y=\"2\" kinematics=\"linear\""),
+    );
+    let m = load(&inline, None).model;
+    assert_eq!(
+        m.bodies[1].beam.as_ref().unwrap().kinematics,
+        BeamKinematics::Linear
+    );
+    let bad = write_tmp(
+        "kin_bad.yaml",
+        "kinematics: linear\nlinks:\n  upper:\n    kinematics: quadratic\n",
+    );
+    let e = load_robot(
+        &data("two_link.urdf"),
+        &LoadOptions {
+            flexibility: Some(bad),
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
+    let errs: Vec<_> = e.errors().collect();
+    assert_eq!(errs.len(), 1, "{e}");
+    assert_eq!(errs[0].line, Some(4), "{e}");
+    assert!(
+        errs[0].message.contains("unknown beam kinematics")
+            && errs[0].message.contains("second-order, linear"),
+        "{e}"
+    );
+    let global = write_tmp("kin_global.yaml", "kinematics: linear\n");
+    assert_eq!(
+        load(&data("two_link.urdf"), Some(&global)).model.bodies[1]
+            .beam
+            .as_ref()
+            .unwrap()
+            .kinematics,
+        BeamKinematics::Linear
+    );
+    let warn = write_tmp(
+        "kin_warn.yaml",
+        "links:\n  upper:\n    geometric_stiffening: false\n",
+    );
+    let r = load(&data("two_link.urdf"), Some(&warn));
+    assert!(
+        r.warnings.iter().any(|w| w
+            .to_string()
+            .contains("no effect with second-order kinematics")),
+        "{:?}",
+        r.warnings
+    );
+}

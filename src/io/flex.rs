@@ -316,13 +316,22 @@ fn boolean(raw: Raw, loc: &Loc, sink: &mut Sink) -> Option<Located<bool>> {
     })
 }
 
-fn mode_shape(raw: Raw, loc: &Loc, sink: &mut Sink) -> Option<Located<ModeShape>> {
+/// One of a fixed set of names: `parse` maps the text to a value; `what` and `names` word the
+/// error.
+fn named<T>(
+    raw: Raw,
+    loc: &Loc,
+    sink: &mut Sink,
+    parse: fn(&str) -> Option<T>,
+    what: &str,
+    names: &[&str],
+) -> Option<Located<T>> {
     let s = match raw {
         Raw::Attr(s) => Some(s.trim()),
         Raw::Yaml(Value::String(s)) => Some(s.as_str()),
         Raw::Yaml(_) => None,
     };
-    match s.and_then(ModeShape::parse) {
+    match s.and_then(parse) {
         Some(value) => Some(Located {
             value,
             loc: loc.clone(),
@@ -331,9 +340,9 @@ fn mode_shape(raw: Raw, loc: &Loc, sink: &mut Sink) -> Option<Located<ModeShape>
             sink.error(
                 loc,
                 format!(
-                    "unknown mode shape {}: expected one of {}",
+                    "unknown {what} {}: expected one of {}",
                     raw.describe(),
-                    ModeShape::NAMES.join(", ")
+                    names.join(", ")
                 ),
             );
             None
@@ -341,30 +350,27 @@ fn mode_shape(raw: Raw, loc: &Loc, sink: &mut Sink) -> Option<Located<ModeShape>
     }
 }
 
+fn mode_shape(raw: Raw, loc: &Loc, sink: &mut Sink) -> Option<Located<ModeShape>> {
+    named(
+        raw,
+        loc,
+        sink,
+        ModeShape::parse,
+        "mode shape",
+        ModeShape::NAMES,
+    )
+}
+
 /// Parse a beam kinematics name (`second-order`, `linear`).
 pub(crate) fn kinematics(raw: Raw, loc: &Loc, sink: &mut Sink) -> Option<Located<BeamKinematics>> {
-    let s = match raw {
-        Raw::Attr(s) => Some(s.trim()),
-        Raw::Yaml(Value::String(s)) => Some(s.as_str()),
-        Raw::Yaml(_) => None,
-    };
-    match s.and_then(BeamKinematics::parse) {
-        Some(value) => Some(Located {
-            value,
-            loc: loc.clone(),
-        }),
-        None => {
-            sink.error(
-                loc,
-                format!(
-                    "unknown beam kinematics {}: expected one of {}",
-                    raw.describe(),
-                    BeamKinematics::NAMES.join(", ")
-                ),
-            );
-            None
-        }
-    }
+    named(
+        raw,
+        loc,
+        sink,
+        BeamKinematics::parse,
+        "beam kinematics",
+        BeamKinematics::NAMES,
+    )
 }
 
 /// Set one joint key. `loc` is the key's place.
