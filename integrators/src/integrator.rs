@@ -137,6 +137,21 @@ pub struct Stats {
     pub newton_failures: u64,
 }
 
+impl std::ops::AddAssign for Stats {
+    /// Accumulate the counters of another run (or session) into these.
+    fn add_assign(&mut self, b: Stats) {
+        self.accepted_steps += b.accepted_steps;
+        self.rejected_steps += b.rejected_steps;
+        self.f_evals += b.f_evals;
+        self.jacobian_evals += b.jacobian_evals;
+        self.mass_evals += b.mass_evals;
+        self.factorizations += b.factorizations;
+        self.linear_solves += b.linear_solves;
+        self.newton_iterations += b.newton_iterations;
+        self.newton_failures += b.newton_failures;
+    }
+}
+
 impl Stats {
     /// All step attempts.
     pub fn steps(&self) -> u64 {

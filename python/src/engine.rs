@@ -73,18 +73,6 @@ impl Stop {
     }
 }
 
-fn add(a: &mut Stats, b: &Stats) {
-    a.accepted_steps += b.accepted_steps;
-    a.rejected_steps += b.rejected_steps;
-    a.f_evals += b.f_evals;
-    a.jacobian_evals += b.jacobian_evals;
-    a.mass_evals += b.mass_evals;
-    a.factorizations += b.factorizations;
-    a.linear_solves += b.linear_solves;
-    a.newton_iterations += b.newton_iterations;
-    a.newton_failures += b.newton_failures;
-}
-
 fn system<'a>(setup: &Setup<'a>) -> RobotSystem<'a> {
     let mut s = RobotSystem::new(setup.model);
     if setup.motors_locked {
@@ -112,7 +100,7 @@ pub fn advance(
     };
     state.q.copy_from(&r.q);
     state.v.copy_from(&r.v);
-    add(&mut state.stats, &r.stats);
+    state.stats += r.stats;
     Ok(stop)
 }
 
@@ -221,6 +209,6 @@ pub fn track(
     state.q.copy_from(&r.q);
     state.v.copy_from(&r.v);
     state.ticks += r.ticks;
-    add(&mut state.stats, &r.stats);
+    state.stats += r.stats;
     Ok(stop)
 }

@@ -639,6 +639,18 @@ impl BeamModes {
         v4
     }
 
+    /// The composite Gauss rule on [0, x] at the density of the build-time integrals (16-point
+    /// panels of at most 2/β_max).
+    fn rule_to(&self, x: f64) -> (Vec<f64>, Vec<f64>) {
+        let beta_max = self
+            .shapes
+            .iter()
+            .map(|s| s.beta())
+            .fold(1.0 / self.length, f64::max);
+        let panels = ((beta_max * x / 2.0).ceil() as usize).max(4);
+        composite_rule(x, panels, 16)
+    }
+
     /// True when the beam uses the second-order (foreshortening) kinematics.
     pub fn is_second_order(&self) -> bool {
         self.kinematics == BeamKinematics::SecondOrder && !self.is_empty()
@@ -665,13 +677,7 @@ impl BeamModes {
             }
             return -0.5 * u2;
         }
-        let beta_max = self
-            .shapes
-            .iter()
-            .map(|s| s.beta())
-            .fold(1.0 / self.length, f64::max);
-        let panels = ((beta_max * x / 2.0).ceil() as usize).max(4);
-        let (xs, ws) = composite_rule(x, panels, 16);
+        let (xs, ws) = self.rule_to(x);
         let mut sum = 0.0;
         for (&xi, &w) in xs.iter().zip(&ws) {
             let mut slope = Vector3::zeros();
@@ -715,13 +721,7 @@ impl BeamModes {
         if x <= 0.0 {
             return g;
         }
-        let beta_max = self
-            .shapes
-            .iter()
-            .map(|s| s.beta())
-            .fold(1.0 / self.length, f64::max);
-        let panels = ((beta_max * x / 2.0).ceil() as usize).max(4);
-        let (xs, ws) = composite_rule(x, panels, 16);
+        let (xs, ws) = self.rule_to(x);
         for (&xi, &w) in xs.iter().zip(&ws) {
             for j in 0..n {
                 for k in 0..n {

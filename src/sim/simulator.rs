@@ -394,18 +394,6 @@ pub struct Simulator<'m> {
     y_stop: DVector<f64>,
 }
 
-fn add_stats(a: &mut Stats, b: &Stats) {
-    a.accepted_steps += b.accepted_steps;
-    a.rejected_steps += b.rejected_steps;
-    a.f_evals += b.f_evals;
-    a.jacobian_evals += b.jacobian_evals;
-    a.mass_evals += b.mass_evals;
-    a.factorizations += b.factorizations;
-    a.linear_solves += b.linear_solves;
-    a.newton_iterations += b.newton_iterations;
-    a.newton_failures += b.newton_failures;
-}
-
 impl<'m> Simulator<'m> {
     /// A simulator without controller (the system's own input drives it), starting at t = 0
     /// from (q0, v0). Held coordinates are set to their prescribed positions and speeds.
@@ -769,7 +757,7 @@ impl<'m> Simulator<'m> {
         };
         let stats = handle.stats;
         drop(handle);
-        add_stats(&mut self.stats, &stats);
+        self.stats += stats;
         AdvanceResult {
             status,
             t: self.t,
