@@ -182,10 +182,12 @@ fn paper_robot_brakes_on_tenth_gravity_within_half_a_percent_over_10_s() {
 }
 
 #[test]
-fn paper_fall_within_1_percent_until_the_swing_under_the_yaw_axis() {
-    // Every tip component of both links up to t = 1.5 s, where the arm swings under the yaw
-    // axis (the refined references agree with each other to 1 % until 3.3 s).
-    check("paper_fall_g1", &fall(), TIPS, 1.5, 1.0);
+fn paper_fall_within_1_percent_over_its_3_s() {
+    // Every tip component of both links over fall.yaml's 3 s, through the swing under the yaw
+    // axis near 1.5 s (tips 15 % of the link length, the free yaw spinning up to 13 rad). It
+    // takes both the twist of link 1's cross-sections (it bends in both directions at once) and
+    // link 1's modes built for the arm's inertia averaged over joint 2's angle (issue 11 note).
+    check("paper_fall_g1", &fall(), TIPS, 3.0, 1.0);
 }
 
 #[test]
@@ -199,13 +201,13 @@ fn soft_pendulum_angles_within_2_percent_over_1_s() {
     );
 }
 
-/// Issue 11's targets not reached yet: the fall over its whole 3 s (after the swing under the
-/// yaw axis, tips 15 % of the link length whipping at 14 m/s, the motions part: 6 % by 1.75 s,
-/// 10–33 % by 3 s) and the soft pendulum's tips over 1 s (3.9 %; 2.8 % by 0.5 s). Run with
-/// `cargo test --release --test reference_chain -- --ignored` to see where they stand.
+/// Issue 11's target not reached yet: the soft pendulum's tips over 1 s (2.10 % and 2.03 % of
+/// the peaks with 3 modes per direction; 1.5 % and 1.8 % with 10, so about 1.8 % is the model's
+/// own floor for this swing, not the basis). Run with
+/// `cargo test --release --test reference_chain -- --ignored` to see where it stands.
 #[test]
 #[ignore = "open: issue 11 target not reached (see the doc comment)"]
-fn open_targets_fall_over_3_s_and_pendulum_tips() {
+fn open_target_pendulum_tips() {
     check(
         "soft_pendulum",
         &pendulum(),
@@ -213,5 +215,4 @@ fn open_targets_fall_over_3_s_and_pendulum_tips() {
         1.0,
         2.0,
     );
-    check("paper_fall_g1", &fall(), TIPS, 3.0, 1.0);
 }

@@ -254,3 +254,100 @@ fn velocity_terms_are_those_of_lagrange_equations() {
         }
     }
 }
+
+/// The frame a cross-section carries, found independently: the beam's unit tangent
+/// `t = √(1 − |w′|²) a + w′` (inextensible) and a frame transported along it without twisting,
+/// `F′ = [t × t′]× F` (the rod has no torsional strain), integrated by RK4 from the root frame.
+fn transported_frame(modes: &BeamModes, e: &[f64], steps: usize) -> Matrix3<f64> {
+    let tangent = |x: f64| -> (Vector3<f64>, Vector3<f64>) {
+        let (mut w1, mut w2) = (Vector3::zeros(), Vector3::zeros());
+        for (k, ek) in e.iter().enumerate() {
+            let (_, s, c) = modes.shapes[k].eval(x);
+            w1 += modes.directions[k] * (s * ek);
+            w2 += modes.directions[k] * (c * ek);
+        }
+        let root = (1.0 - w1.norm_squared()).sqrt();
+        let t = modes.axis * root + w1;
+        let dt = w2 - modes.axis * (w1.dot(&w2) / root);
+        (t, dt)
+    };
+    let rate = |x: f64, f: &Matrix3<f64>| -> Matrix3<f64> {
+        let (t, dt) = tangent(x);
+        nalgebra::Matrix3::new(
+            0.0,
+            -(t.cross(&dt)).z,
+            (t.cross(&dt)).y,
+            (t.cross(&dt)).z,
+            0.0,
+            -(t.cross(&dt)).x,
+            -(t.cross(&dt)).y,
+            (t.cross(&dt)).x,
+            0.0,
+        ) * f
+    };
+    let h = modes.length / steps as f64;
+    let mut f = Matrix3::identity();
+    for i in 0..steps {
+        let x = i as f64 * h;
+        let k1 = rate(x, &f);
+        let k2 = rate(x + 0.5 * h, &(f + k1 * (0.5 * h)));
+        let k3 = rate(x + 0.5 * h, &(f + k2 * (0.5 * h)));
+        let k4 = rate(x + h, &(f + k3 * h));
+        f += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+    }
+    f
+}
+
+#[test]
+fn what_a_link_carries_turns_with_a_cross_section_carried_without_twist() {
+    // Link 1 of the chain bends in y and z at once: the frame of the body on its tip must be the
+    // frame transported along the bent axis without twisting. That frame is not the smallest
+    // rotation taking the axis onto the tip tangent: it also turns about the tangent by the
+    // holonomy β = ½∫ a·(w′ × w″) (second order). The engine keeps β to second order and the
+    // tangent angle to third, so the two frames agree to O(|w′|⁴), far below β itself.
+    let model = chain();
+    let mut data = Data::new(&model);
+    let b1 = &model.bodies[1];
+    let modes = b1.modes.as_ref().unwrap();
+    let (ms, mn) = b1.mode_coords;
+    for (target, seed) in [(0.05, 1u64), (0.1, 2), (0.2, 3)] {
+        // A random bending of both directions, scaled to the target tip slope [rad].
+        let mut rng = Lcg(seed);
+        let mut q = DVector::zeros(model.dof());
+        let e0 = rng.vector(mn, 1.0);
+        let s0 = modes.rotation(modes.length, e0.as_slice()).norm();
+        for k in 0..mn {
+            q[ms + k] = e0[k] * target / s0;
+        }
+        kane::forward_kinematics(&model, &mut data, &q);
+        let e = &q.as_slice()[ms..ms + mn];
+        let exact = transported_frame(modes, e, 4000);
+        // Body 2 sits on link 1's tip with joint j2 at zero: its frame relative to link 1 is the
+        // cross-section's.
+        let ours = data.bodies[2].rot;
+        let r = ours.transpose() * exact;
+        let angle = 0.5
+            * Vector3::new(
+                r[(2, 1)] - r[(1, 2)],
+                r[(0, 2)] - r[(2, 0)],
+                r[(1, 0)] - r[(0, 1)],
+            )
+            .norm();
+        // The twist alone: the angle about the tangent between the smallest rotation and the
+        // transported frame.
+        let beta = 0.5 * {
+            let k = modes.twist_to(modes.length);
+            let ev = DVector::from_column_slice(e);
+            ev.dot(&(&k * &ev))
+        };
+        let slope = modes.rotation(modes.length, e).norm();
+        println!(
+            "slope {slope:.3} rad: twist β {beta:.3e} rad, engine vs transported frame {angle:.3e} rad"
+        );
+        assert!(beta.abs() > 1e-4, "the test state must twist: β = {beta}");
+        assert!(
+            angle < 0.03 * beta.abs() && angle < slope.powi(4),
+            "frame off by {angle:e} rad (β {beta:e}, slope {slope})"
+        );
+    }
+}

@@ -28,9 +28,9 @@ pub(crate) fn jacobians(model: &Model, data: &mut Data) {
     for i in 1..model.bodies.len() {
         let body = &model.bodies[i];
         let parent = body.parent.unwrap_or(0);
-        let (rot, pos, jl, slide) = {
+        let (rot, pos, slide) = {
             let b = &data.bodies[i];
-            (b.rot, b.pos, b.jl, b.slide)
+            (b.rot, b.pos, b.slide)
         };
         let rt = rot.transpose();
         let (pj, cj) = if parent < i {
@@ -48,7 +48,7 @@ pub(crate) fn jacobians(model: &Model, data: &mut Data) {
         }
         let (ps, pn) = model.bodies[parent].mode_coords;
         for k in 0..body.attachment.len().min(pn) {
-            let wr = jl * data.att_rot[i][k];
+            let wr = data.att_w[i][k];
             let dk = data.att[i][k];
             set(cj, ps + k, &(rt * (dk + wr.cross(&slide))), &(rt * wr));
         }

@@ -21,6 +21,8 @@ pub struct BodyKinematics {
     pub(crate) jl: Matrix3<f64>,
     /// Elastic rotation vector at the attachment \[rad\], parent frame.
     pub(crate) phi_a: Vector3<f64>,
+    /// Axis of the attachment's twist, `exp(φ_a)·a`, parent frame (zero without twist).
+    pub(crate) twist_axis: Vector3<f64>,
     /// Prismatic offset `C·s·θ` in the parent frame \[m\].
     pub(crate) slide: Vector3<f64>,
     /// Rotation of the body frame in the world frame.
@@ -95,6 +97,14 @@ pub struct Data {
     /// Per body: `(φ_lin, g, h)` of the attachment rotation's second derivatives (see
     /// [`super::beam::tangent_angle`]).
     pub(crate) att_curv: Vec<(Vector3<f64>, f64, f64)>,
+    /// Per body on a second-order parent that bends in both directions: the twist tensor
+    /// `K(x_a)` of [`crate::model::BeamModes::twist_to`] at the attachment.
+    pub(crate) twist_attach: Vec<Option<DMatrix<f64>>>,
+    /// Per body: `∂β/∂e_k = (K e)_k` of the attachment's twist [rad] (zero without twist).
+    pub(crate) att_twist: Vec<Vec<f64>>,
+    /// Per body: partial angular velocity of the joint-origin frame with respect to each parent
+    /// mode [rad/s per unit ė_k], parent frame: `J_l(φ_a)·∂φ_a/∂e_k + exp(φ_a)·a (K e)_k`.
+    pub(crate) att_w: Vec<Vec<Vector3<f64>>>,
 }
 
 impl Data {
@@ -136,12 +146,30 @@ impl Data {
             .iter()
             .map(|b| b.attachment.iter().map(|(d, _)| *d).collect())
             .collect();
-        let att_rot = model
+        let att_rot: Vec<Vec<Vector3<f64>>> = model
             .bodies
             .iter()
             .map(|b| b.attachment.iter().map(|(_, r)| *r).collect())
             .collect();
+        let twist_attach = model
+            .bodies
+            .iter()
+            .map(|b| {
+                let parent = b.parent?;
+                let modes = model.bodies[parent].modes.as_ref()?;
+                let k = modes.twist_to(b.attachment_x);
+                k.iter().any(|x| *x != 0.0).then_some(k)
+            })
+            .collect();
+        let att_twist = model
+            .bodies
+            .iter()
+            .map(|b| vec![0.0; b.attachment.len()])
+            .collect();
         Data {
+            att_w: att_rot.clone(),
+            twist_attach,
+            att_twist,
             flex,
             att,
             att_rot,

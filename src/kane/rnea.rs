@@ -74,11 +74,33 @@ pub(crate) fn positions(model: &Model, data: &mut Data, q: &DVector<f64>) {
             }
         }
         let r_origin = joint.origin.rotation.to_rotation_matrix().into_inner();
-        let (origin_rot, jl) = if pn > 0 {
-            (so3::exp(&phi_a) * r_origin, so3::left_jacobian(&phi_a))
+        let (e_rot, jl) = if pn > 0 {
+            (so3::exp(&phi_a), so3::left_jacobian(&phi_a))
         } else {
-            (r_origin, Matrix3::identity())
+            (Matrix3::identity(), Matrix3::identity())
         };
+        // On a second-order parent bending in both directions the cross-section also turns
+        // about the beam axis by the twist β = ½ eᵀK(x_a)e of a beam without torsional strain
+        // (`BeamModes::twist_to`): the frame is exp(φ_a)·exp(β a).
+        let mut twist_rot = Matrix3::identity();
+        let mut ta = Vector3::zeros();
+        if let (Some(pm), Some(kt)) = (second_order(model, parent), data.twist_attach[i].as_ref()) {
+            let mut b2 = 0.0;
+            for k in 0..pn {
+                let mut x = 0.0;
+                for l in 0..pn {
+                    x += kt[(k, l)] * q[ps + l];
+                }
+                data.att_twist[i][k] = x;
+                b2 += x * q[ps + k];
+            }
+            ta = e_rot * pm.axis;
+            twist_rot = rotation_about(&pm.axis, 0.5 * b2);
+        }
+        for k in 0..pn {
+            data.att_w[i][k] = jl * data.att_rot[i][k] + ta * data.att_twist[i][k];
+        }
+        let origin_rot = e_rot * twist_rot * r_origin;
         let s = joint.axis.into_inner();
         let base = joint.origin.translation.vector + d_a;
         let (rot, slide) = match joint.kind {
@@ -95,6 +117,7 @@ pub(crate) fn positions(model: &Model, data: &mut Data, q: &DVector<f64>) {
         b.origin_rot = origin_rot;
         b.jl = jl;
         b.phi_a = phi_a;
+        b.twist_axis = ta;
         b.slide = slide;
         b.rot_world = prot * rot;
         b.pos_world = ppos + prot * b.pos;
@@ -191,10 +214,25 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
         };
         let b = &mut data.bodies[i];
         let (w_a, wd_a) = if pn > 0 {
-            (
-                b.jl * phid,
-                b.jl * phidd + so3::left_jacobian_dot_times(&b.phi_a, &phid),
-            )
+            let w_e = b.jl * phid;
+            let mut w_a = w_e;
+            let mut wd_a = b.jl * phidd + so3::left_jacobian_dot_times(&b.phi_a, &phid);
+            if let Some(kt) = data.twist_attach[i].as_ref() {
+                // exp(β a) after exp(φ_a): ω += ta β̇, α += ta β̈ + ω_E × ta β̇.
+                let (mut bd, mut bdd) = (0.0, 0.0);
+                for k in 0..pn {
+                    let (ev, ea) = (v[ps + k], a[ps + k]);
+                    bd += data.att_twist[i][k] * ev;
+                    bdd += data.att_twist[i][k] * ea;
+                    for l in 0..pn {
+                        bdd += ev * kt[(k, l)] * v[ps + l];
+                    }
+                }
+                let ta = b.twist_axis;
+                w_a += ta * bd;
+                wd_a += ta * bdd + w_e.cross(&ta) * bd;
+            }
+            (w_a, wd_a)
         } else {
             (Vector3::zeros(), Vector3::zeros())
         };
@@ -328,7 +366,7 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
             f += fp;
             t += tp + cb.pos.cross(&fp);
             for k in 0..cbody.attachment.len().min(mn) {
-                let wr = cb.jl * data.att_rot[c][k];
+                let wr = data.att_w[c][k];
                 let dk = data.att[c][k];
                 data.pass[ms + k] += (dk + wr.cross(&cb.slide)).dot(&fp) + wr.dot(&tp);
             }

@@ -1,6 +1,6 @@
 //! [`ModelBuilder`]: the one way a [`Model`] is made.
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use super::{
     Beam, BeamModes, Body, CoordKind, CoordinateLayout, Joint, JointKind, Model, RigidInertia,
@@ -473,41 +473,54 @@ impl Beam {
 }
 
 /// For each spec, the tip load its `clamped-mass` shapes are built for: the beam's own
-/// `tip_mass` / `tip_inertia` where given, else the bodies outboard of it lumped at its tip in
-/// the zero configuration (their mass, and their rotary inertia about each bending rotation axis
-/// through the tip). Zero for rigid links.
+/// `tip_mass` / `tip_inertia` where given, else the bodies outboard of it lumped at its tip: their
+/// mass, and their rotary inertia about each bending rotation axis through the tip as the joints
+/// between them and the tip turn ([`turned_about`]: averaged over each revolute joint's angle,
+/// and without the inertia about the axis of a joint with a rigid drive, which passes no moment
+/// about its axis but the applied torque). Zero for rigid links.
+///
+/// The zero configuration alone is often the least representative one: an arm stretched along a
+/// bending rotation axis has almost no inertia about it there (the paper robot's link 1 carries
+/// 5 kg·m² about the arm's own axis and 32 000 kg·m² once the arm swings down, 16 000 on
+/// average), and the shapes built for the small value converge slowly in the other
+/// configurations (issue 11: the fall, 35 % with 3 modes per direction, 0.7 % with the average).
 fn outboard_tip_loads(specs: &[BodySpec]) -> Vec<super::TipLoad> {
     let n = specs.len();
+    // The subtree of every body in its own frame, its joints turned (inward pass; specs are in
+    // topological order, body index = spec index + 1).
+    let mut subtree: Vec<RigidInertia> = specs.iter().map(|s| s.inertia).collect();
+    // Each subtree as its parent sees it: in the parent's frame, its own joint turned too.
+    let mut seen: Vec<RigidInertia> = vec![RigidInertia::zero(); n];
+    for k in (0..n).rev() {
+        let joint = &specs[k].joint;
+        let turned = match joint.kind {
+            JointKind::Revolute | JointKind::Continuous => turned_about(
+                &subtree[k],
+                &joint.axis.into_inner(),
+                !joint.drive.is_flexible(),
+            ),
+            JointKind::Prismatic | JointKind::Fixed => subtree[k],
+        };
+        seen[k] = turned.transformed(&joint.origin);
+        let parent = specs[k].parent;
+        // (an invalid parent index is reported by `build`, not here)
+        if parent >= 1 && parent - 1 < k {
+            subtree[parent - 1] = subtree[parent - 1].combined(&seen[k]);
+        }
+    }
     let mut loads = vec![super::TipLoad::default(); n];
     for (i, spec) in specs.iter().enumerate() {
         let Some(beam) = &spec.beam else { continue };
-        // Poses (zero configuration) of the descendants of body i + 1 in its frame; specs are in
-        // topological order, so one forward pass finds them all.
-        let mut pose: Vec<Option<Isometry3<f64>>> = vec![None; n];
-        let mut lumped = super::RigidInertia::zero();
-        for k in i + 1..n {
-            let parent = specs[k].parent;
-            let base = if parent == i + 1 {
-                Some(Isometry3::identity())
-            } else if parent >= 1 {
-                // (an invalid parent index is reported by `build`, not here)
-                pose.get(parent - 1).copied().flatten()
-            } else {
-                None
-            };
-            if let Some(b) = base {
-                let p = b * specs[k].joint.origin;
-                lumped = lumped.combined(&specs[k].inertia.transformed(&p));
-                pose[k] = Some(p);
-            }
-        }
+        let lumped = (i + 1..n)
+            .filter(|&k| specs[k].parent == i + 1)
+            .fold(RigidInertia::zero(), |acc, k| acc.combined(&seen[k]));
         let r = beam.rotation.matrix();
         let (axis, dy, dz) = (r.column(0), r.column(1), r.column(2));
         let tip = beam.origin + axis * beam.length;
         let about = |n: Vector3<f64>| {
             let d = lumped.com - tip;
             let i_tip = lumped.inertia_com
-                + lumped.mass * (nalgebra::Matrix3::identity() * d.dot(&d) - d * d.transpose());
+                + lumped.mass * (Matrix3::identity() * d.dot(&d) - d * d.transpose());
             n.dot(&(i_tip * n))
         };
         loads[i] = super::TipLoad {
@@ -520,6 +533,31 @@ fn outboard_tip_loads(specs: &[BodySpec]) -> Vec<super::TipLoad> {
         };
     }
     loads
+}
+
+/// The inertia `x` (given in a joint's child frame, whose origin is on the joint axis) as the
+/// joint turns about the unit axis `s`, averaged over the angle: with `P = s sᵀ` and
+/// `P⊥ = 1 − P`, the first moment becomes `P h` and the inertia about the origin
+/// `P I P + ½ tr(P⊥ I P⊥) P⊥` (exact for a full turn; the average of a rotated 2 × 2 block is half
+/// its trace). With `free` (a joint with a rigid drive) the inertia about the axis is dropped as
+/// well (the joint passes no moment about its axis), leaving `½ tr(P⊥ I P⊥) P⊥`. Mass unchanged.
+fn turned_about(x: &RigidInertia, s: &Vector3<f64>, free: bool) -> RigidInertia {
+    let m = x.mass;
+    let io = x.inertia_origin();
+    let p = s * s.transpose();
+    let pp = Matrix3::identity() - p;
+    let half = 0.5 * (pp * io * pp).trace();
+    let io_avg = if free {
+        pp * half
+    } else {
+        p * io * p + pp * half
+    };
+    let com = if m > 0.0 { p * x.com } else { Vector3::zeros() };
+    RigidInertia {
+        mass: m,
+        com,
+        inertia_com: io_avg - m * (Matrix3::identity() * com.dot(&com) - com * com.transpose()),
+    }
 }
 
 #[cfg(test)]
@@ -558,5 +596,65 @@ mod tests {
             rod,
         ));
         assert!(matches!(b.build(), Err(ModelError::BadParent { .. })));
+    }
+
+    /// The tip load of a link along x carrying a rod (mass m, length l along x) on a revolute joint
+    /// about z at its tip: about y (the z modes' rotation axis) the rod's inertia averaged over the
+    /// joint angle, ½(I_xx + I_yy) = m l²/6; about z, m l²/3 through a flexible joint (its spring
+    /// passes the moment) and 0 through a rigid-drive joint (no moment about its axis).
+    #[test]
+    fn tip_inertia_is_averaged_over_the_joint_and_free_about_a_rigid_drive_axis() {
+        let (m, l) = (2.0, 0.6);
+        for flexible in [false, true] {
+            let mut b = ModelBuilder::new("tip");
+            b.root("base", RigidInertia::zero());
+            let beam = Beam {
+                mode_shape: ModeShape::ClampedMass,
+                ..Beam::along_x(1.0, 10.0, 1.0, 1, 1)
+            };
+            let link = RigidInertia {
+                mass: 1.0,
+                com: Vector3::new(0.5, 0.0, 0.0),
+                inertia_com: Matrix3::from_diagonal(&Vector3::new(1e-4, 0.09, 0.09)),
+            };
+            b.add_body(
+                BodySpec::new(
+                    "link",
+                    0,
+                    Joint::revolute("j1", Isometry3::identity(), Vector3::z()),
+                    link,
+                )
+                .with_beam(beam),
+            );
+            let rod = RigidInertia {
+                mass: m,
+                com: Vector3::new(l / 2.0, 0.0, 0.0),
+                inertia_com: Matrix3::from_diagonal(&Vector3::new(
+                    0.0,
+                    m * l * l / 12.0,
+                    m * l * l / 12.0,
+                )),
+            };
+            let mut j2 = Joint::revolute("j2", Isometry3::translation(1.0, 0.0, 0.0), Vector3::z());
+            if flexible {
+                j2.drive.stiffness = Some(1e4);
+            }
+            b.add_body(BodySpec::new("rod", 1, j2, rod));
+            let model = b.build().unwrap();
+            let tip = model.bodies[1].modes.as_ref().unwrap().tip;
+            assert!((tip.mass - m).abs() < 1e-12);
+            // [about z (y modes), about y (z modes)]
+            let about_z = if flexible { m * l * l / 3.0 } else { 0.0 };
+            assert!(
+                (tip.inertia[0] - about_z).abs() < 1e-12,
+                "{flexible}: {:?}",
+                tip.inertia
+            );
+            assert!(
+                (tip.inertia[1] - m * l * l / 6.0).abs() < 1e-12,
+                "{flexible}: {:?}",
+                tip.inertia
+            );
+        }
     }
 }

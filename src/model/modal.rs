@@ -736,6 +736,42 @@ impl BeamModes {
         g
     }
 
+    /// The twist of the cross-section at `x` of an inextensible beam without torsional strain,
+    /// to second order: `β(x) = ½ eᵀ K(x) e` [rad] about the axis, with
+    /// `K_jk(x) = ½ a·(d_j × d_k) ∫₀ˣ (φ_j′ φ_k″ − φ_j″ φ_k′) dσ` [rad] (symmetric, non-zero only
+    /// between a y mode and a z mode).
+    ///
+    /// A cross-section frame carried along the bent neutral axis without twisting (body rate
+    /// `κ·a = 0`) is not the smallest rotation taking the axis onto the local tangent: written
+    /// as that rotation followed by a turn `β` about the axis, `β′ = ½ a·(w′ × w″) + O(e⁴)`
+    /// (the holonomy of the non-planar curve). It vanishes for bending in one plane; for a beam
+    /// that bends in both directions at once it turns what the beam carries about the beam's
+    /// axis. Zero for linear kinematics.
+    pub fn twist_to(&self, x: f64) -> DMatrix<f64> {
+        let n = self.len();
+        let x = x.clamp(0.0, self.length);
+        let mut k = DMatrix::zeros(n, n);
+        if x <= 0.0 || !self.is_second_order() {
+            return k;
+        }
+        let (xs, ws) = self.rule_to(x);
+        for (&xi, &w) in xs.iter().zip(&ws) {
+            for j in 0..n {
+                let (_, sj, cj) = self.shapes[j].eval(xi);
+                for l in 0..n {
+                    let c = self
+                        .axis
+                        .dot(&self.directions[j].cross(&self.directions[l]));
+                    if c.abs() > 1e-12 {
+                        let (_, sl, cl) = self.shapes[l].eval(xi);
+                        k[(j, l)] += 0.5 * c * (sj * cl - cj * sl) * w;
+                    }
+                }
+            }
+        }
+        k
+    }
+
     /// Elastic displacement of the neutral axis at `x` \[m\] for modal coordinates `e`, body frame:
     /// the transverse deflection and, with second-order kinematics, the foreshortening along
     /// the axis ([`BeamModes::foreshortening`]).
