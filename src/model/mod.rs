@@ -236,8 +236,10 @@ pub struct Beam {
     /// bodies outboard of the link (lumped at its tip).
     pub tip_mass: Option<f64>,
     /// Tip rotary inertia \[kg·m²\] the `clamped-mass` shapes are built for, about each bending
-    /// rotation axis through the tip; `None`: that of the outboard bodies about the tip, in the
-    /// zero configuration (per bending direction).
+    /// rotation axis through the tip; `None`: that of the outboard bodies about the tip (per
+    /// bending direction), averaged over the angles of the revolute joints between them and the
+    /// tip, without the inertia about the axis of a joint with a rigid drive (which passes no
+    /// moment about its axis).
     pub tip_inertia: Option<f64>,
     /// Modal damping ratio ζ [-] applied to every mode (at each mode's own frequency, clamped-free
     /// or clamped-mass). Default 0.
