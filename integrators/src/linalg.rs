@@ -141,29 +141,41 @@ impl<T: ComplexField<RealField = f64> + Copy> DenseLu<T> {
 /// index of the first non-positive (or non-finite) pivot on failure.
 pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
     let n = a.nrows();
+    cholesky_leading_in_place(a, n).map_err(|(j, _)| j)
+}
+
+/// Cholesky factorization of the leading `n × n` block of `a` in place (`n ≤ a.nrows()`; L in
+/// its lower triangle, the rest of `a` untouched). Column-oriented (contiguous in the
+/// column-major storage) and skipping zero entries of L, which a tree's mass matrix has many
+/// of. On failure returns the index and the value of the first non-positive (or non-finite)
+/// pivot. No allocation.
+pub fn cholesky_leading_in_place(a: &mut DMatrix<f64>, n: usize) -> Result<(), (usize, f64)> {
+    let stride = a.nrows();
+    debug_assert!(n <= stride && n <= a.ncols());
     let s = a.as_mut_slice();
     for j in 0..n {
         // a[j..n, j] −= L[j..n, 0..j]·L[j, 0..j]ᵀ, column by column.
         for k in 0..j {
-            let ljk = s[j + k * n];
+            let ljk = s[j + k * stride];
             if ljk != 0.0 {
-                let (left, right) = s.split_at_mut(j * n);
-                let col_k = &left[k * n..(k + 1) * n];
-                let col_j = &mut right[..n];
-                for i in j..n {
-                    col_j[i] -= col_k[i] * ljk;
+                let (left, right) = s.split_at_mut(j * stride);
+                let col_k = &left[k * stride + j..k * stride + n];
+                let col_j = &mut right[j..n];
+                for (x, &lk) in col_j.iter_mut().zip(col_k) {
+                    *x -= lk * ljk;
                 }
             }
         }
-        let d = s[j + j * n];
+        let d = s[j + j * stride];
         if !(d > 0.0) || !d.is_finite() {
-            return Err(j);
+            return Err((j, d));
         }
         let d = d.sqrt();
-        let col_j = &mut s[j * n..(j + 1) * n];
-        col_j[j] = d;
-        for x in &mut col_j[j + 1..] {
-            *x /= d;
+        let col_j = &mut s[j * stride + j..j * stride + n];
+        col_j[0] = d;
+        let inv = 1.0 / d;
+        for x in &mut col_j[1..] {
+            *x *= inv;
         }
     }
     Ok(())
@@ -171,25 +183,32 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
 
 /// Solves L·Lᵀ·x = b in place for the factor of [`cholesky_in_place`].
 pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
-    let n = l.nrows();
+    cholesky_solve_leading(l, b)
+}
+
+/// Solves L·Lᵀ·x = b in place with the leading `b.len()` block of the factor of
+/// [`cholesky_leading_in_place`]. No allocation.
+pub fn cholesky_solve_leading(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = b.len();
+    let stride = l.nrows();
     let s = l.as_slice();
     for j in 0..n {
-        let col = &s[j * n..(j + 1) * n];
-        b[j] /= col[j];
+        let col = &s[j * stride + j..j * stride + n];
+        b[j] /= col[0];
         let bj = b[j];
         if bj != 0.0 {
-            for i in j + 1..n {
-                b[i] -= col[i] * bj;
+            for (x, &c) in b[j + 1..n].iter_mut().zip(&col[1..]) {
+                *x -= c * bj;
             }
         }
     }
     for j in (0..n).rev() {
-        let col = &s[j * n..(j + 1) * n];
+        let col = &s[j * stride + j..j * stride + n];
         let mut x = b[j];
-        for i in j + 1..n {
-            x -= col[i] * b[i];
+        for (&bi, &c) in b[j + 1..n].iter().zip(&col[1..]) {
+            x -= c * bi;
         }
-        b[j] = x / col[j];
+        b[j] = x / col[0];
     }
 }
 

@@ -31,6 +31,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
+use flexkane_integrators::linalg::{cholesky_leading_in_place, cholesky_solve_leading};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -567,10 +568,10 @@ impl Allocator {
                 self.work[(a, b)] = self.h[(i, j)];
             }
         }
-        if !cholesky(&mut self.work, r) {
+        if cholesky_leading_in_place(&mut self.work, r).is_err() {
             return;
         }
-        cholesky_solve(&self.work, &mut rhs[..r]);
+        cholesky_solve_leading(&self.work, &mut rhs[..r]);
         // Check the bounds of the free variables and the multiplier signs of the active ones.
         let tol = 1e-9 * self.c.max(1.0);
         for (a, &i) in self.free.iter().enumerate() {
@@ -621,48 +622,5 @@ impl Allocator {
     /// The effort bounds of the last allocation (lower, upper) [N·m].
     pub fn bounds(&self) -> (&DVector<f64>, &DVector<f64>) {
         (&self.lb, &self.ub)
-    }
-}
-
-/// Cholesky factorization of the leading `n×n` block of `l` in place (lower triangle); false
-/// when not positive definite.
-fn cholesky(l: &mut DMatrix<f64>, n: usize) -> bool {
-    for j in 0..n {
-        let mut d = l[(j, j)];
-        for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let d = d.sqrt();
-        l[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = l[(i, j)];
-            for k in 0..j {
-                s -= l[(i, k)] * l[(j, k)];
-            }
-            l[(i, j)] = s / d;
-        }
-    }
-    true
-}
-
-/// Solve `L·Lᵀ·x = b` in place (`x` holds `b` on entry).
-fn cholesky_solve(l: &DMatrix<f64>, x: &mut [f64]) {
-    let n = x.len();
-    for i in 0..n {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[(i, k)] * x[k];
-        }
-        x[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = x[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * x[k];
-        }
-        x[i] = s / l[(i, i)];
     }
 }

@@ -62,6 +62,11 @@ pub(crate) struct FlexState {
     pub r: DMatrix<f64>,
     /// `A_jk = ∫ρ φ_j (He)_k` \[kg\] (second order).
     pub a: DMatrix<f64>,
+    /// The constant parts: `m_jk d_j·d_k`, `axial(P_k)`, `P_kᵀ`, `tr P_k`.
+    r0: DMatrix<f64>,
+    hk0: Vec<Vector3<f64>>,
+    w0: Vec<Matrix3<f64>>,
+    trw0: Vec<f64>,
     /// Scratch: `He`-type vectors of length n.
     ge: Vec<f64>,
     g1e: Vec<f64>,
@@ -74,8 +79,9 @@ pub(crate) struct FlexState {
 }
 
 impl FlexState {
-    /// Workspace for a beam with `n` modes.
-    pub fn new(n: usize) -> Self {
+    /// Workspace for the beam `modes`, with its configuration-independent parts.
+    pub fn new(modes: &BeamModes) -> Self {
+        let n = modes.len();
         FlexState {
             y: vec![Vector3::zeros(); n],
             s: Vector3::zeros(),
@@ -86,6 +92,12 @@ impl FlexState {
             trw: vec![0.0; n],
             r: DMatrix::zeros(n, n),
             a: DMatrix::zeros(n, n),
+            r0: DMatrix::from_fn(n, n, |j, k| {
+                modes.mass[(j, k)] * modes.directions[j].dot(&modes.directions[k])
+            }),
+            hk0: modes.p_tensor.iter().map(so3::axial).collect(),
+            w0: modes.p_tensor.iter().map(|p| p.transpose()).collect(),
+            trw0: modes.p_tensor.iter().map(|p| p.trace()).collect(),
             ge: vec![0.0; n],
             g1e: vec![0.0; n],
             tau: vec![0.0; n],
@@ -107,36 +119,32 @@ impl FlexState {
         let (_, mc, io) = *rigid;
         let ax = modes.axis;
         let o = modes.origin;
+        let dirs = &modes.directions;
         // Linear parts (the paper's eq. 6 kinematics).
+        let mass = modes.mass.as_slice();
         let mut s = mc;
         let mut pe = Matrix3::zeros();
         let mut dm = Matrix3::zeros();
         for k in 0..n {
+            let col = &mass[k * n..(k + 1) * n];
             let mut y = Vector3::zeros();
-            for j in 0..n {
-                let mjk = modes.mass[(j, k)];
-                if mjk != 0.0 {
-                    y += modes.directions[j] * (mjk * e[j]);
-                }
+            for ((d, &m), &ej) in dirs.iter().zip(col).zip(e) {
+                y += d * (m * ej);
             }
             self.y[k] = y;
             s += modes.first_moment[k] * e[k];
             pe += modes.p_tensor[k] * e[k];
-            dm += y * (modes.directions[k] * e[k]).transpose();
+            dm += y * (dirs[k] * e[k]).transpose();
         }
-        for k in 0..n {
-            let dk = modes.directions[k];
-            let pk = &modes.p_tensor[k];
-            let y = self.y[k];
-            self.et[k] = modes.first_moment[k];
-            self.hk[k] = so3::axial(pk) + y.cross(&dk);
-            self.w[k] = pk.transpose() + dk * y.transpose();
-            self.trw[k] = pk.trace() + y.dot(&dk);
-            for j in 0..n {
-                self.r[(j, k)] = modes.mass[(j, k)] * modes.directions[j].dot(&dk);
-            }
-        }
+        self.r.copy_from(&self.r0);
         if !modes.is_second_order() {
+            for k in 0..n {
+                let (dk, y) = (dirs[k], self.y[k]);
+                self.et[k] = modes.first_moment[k];
+                self.hk[k] = self.hk0[k] + y.cross(&dk);
+                self.w[k] = self.w0[k] + dk * y.transpose();
+                self.trw[k] = self.trw0[k] + y.dot(&dk);
+            }
             self.s = s;
             self.istar = io + Matrix3::identity() * (2.0 * pe.trace() + dm.trace())
                 - pe
@@ -146,18 +154,21 @@ impl FlexState {
         }
         // Second-order (foreshortening) parts.
         let (g0, g1, t3, q4) = (
-            &modes.fs_mass,
-            &modes.fs_moment,
+            modes.fs_mass.as_slice(),
+            modes.fs_moment.as_slice(),
             &modes.fs_cubic,
             &modes.fs_quartic,
         );
+        let blocks = &modes.blocks;
         let mut gamma0 = 0.0;
         let mut gamma1 = 0.0;
         for k in 0..n {
+            let b = blocks[k].clone();
+            // G, G₁ symmetric: column k.
             let (mut a0, mut a1) = (0.0, 0.0);
-            for l in modes.blocks[k].clone() {
-                a0 += g0[(k, l)] * e[l];
-                a1 += g1[(k, l)] * e[l];
+            for l in b {
+                a0 += g0[l + k * n] * e[l];
+                a1 += g1[l + k * n] * e[l];
             }
             self.ge[k] = a0;
             self.g1e[k] = a1;
@@ -165,78 +176,81 @@ impl FlexState {
             gamma1 += a1 * e[k];
         }
         // A_jk = Σ_l T_{j,kl} e_l, τ_j = Σ_k A_jk e_k.
-        for j in 0..n {
-            let mut tj = 0.0;
-            for k in 0..n {
-                let mut x = 0.0;
-                let base = (j * n + k) * n;
-                for l in modes.blocks[k].clone() {
-                    x += t3[base + l] * e[l];
+        {
+            let a = self.a.as_mut_slice();
+            for j in 0..n {
+                let mut tj = 0.0;
+                for k in 0..n {
+                    let b = blocks[k].clone();
+                    let base = (j * n + k) * n;
+                    let x: f64 = t3[base + b.start..base + b.end]
+                        .iter()
+                        .zip(&e[b])
+                        .map(|(t, el)| t * el)
+                        .sum();
+                    a[j + k * n] = x;
+                    tj += x * e[k];
                 }
-                self.a[(j, k)] = x;
-                tj += x * e[k];
+                self.tau[j] = tj;
             }
-            self.tau[j] = tj;
         }
         // One contraction of Q with e: qe[(j·n + l)·n + k] = Σ_m Q_{jl,km} e_m (l in j's block).
         // Then B_jk = Σ_l qe_{jl,k} e_l (into r), D_kl = Σ_m qe_{kl,m} e_m = ∫ρ H_kl u₂ and
         // c_k = Σ_l D_kl e_l = ∫ρ (He)_k u₂.
         for j in 0..n {
-            for l in modes.blocks[j].clone() {
+            for l in blocks[j].clone() {
                 let base = (j * n + l) * n;
                 for k in 0..n {
-                    let row = &q4[(base + k) * n..(base + k + 1) * n];
-                    let mut x = 0.0;
-                    for m in modes.blocks[k].clone() {
-                        x += row[m] * e[m];
-                    }
-                    self.qe[base + k] = x;
+                    let b = blocks[k].clone();
+                    let row = &q4[(base + k) * n + b.start..(base + k) * n + b.end];
+                    self.qe[base + k] = row.iter().zip(&e[b]).map(|(q, em)| q * em).sum();
                 }
             }
         }
         let mut q4sum = 0.0;
-        for j in 0..n {
-            let mut ck = 0.0;
-            for l in modes.blocks[j].clone() {
-                let base = (j * n + l) * n;
-                let el = e[l];
-                let mut d = 0.0;
-                for k in 0..n {
-                    let x = self.qe[base + k];
-                    self.r[(j, k)] += x * el;
-                    d += x * e[k];
+        {
+            let r = self.r.as_mut_slice();
+            for j in 0..n {
+                let mut ck = 0.0;
+                for l in blocks[j].clone() {
+                    let base = (j * n + l) * n;
+                    let el = e[l];
+                    let qe = &self.qe[base..base + n];
+                    let mut d = 0.0;
+                    for (k, &x) in qe.iter().enumerate() {
+                        r[j + k * n] += x * el;
+                        d += x * e[k];
+                    }
+                    ck += d * el;
                 }
-                ck += d * el;
+                self.c[j] = ck;
+                q4sum += ck * e[j];
             }
-            self.c[j] = ck;
-            q4sum += ck * e[j];
         }
-        // First moment and its partials.
+        // First moment and its partials: with u_k = y_k − ½τ_k a and
+        // z_k = −o (Ge)_k − a (G₁e)_k − Σ_j e_j A_jk d_j + ½ c_k a,
+        // h_k = axial(P_k) + u_k×d_k − (o×a)(Ge)_k − (Σ_j e_j A_jk d_j)×a,
+        // W_k = P_kᵀ + d_k u_kᵀ + a z_kᵀ, tr W_k = tr P_k + d_k·u_k + a·z_k.
         s -= ax * (0.5 * gamma0);
         let mut t3v = Vector3::zeros();
         for j in 0..n {
-            t3v += modes.directions[j] * (e[j] * self.tau[j]);
+            t3v += dirs[j] * (e[j] * self.tau[j]);
         }
         let oxa = o.cross(&ax);
+        let a = self.a.as_slice();
         for k in 0..n {
-            let dk = modes.directions[k];
-            self.et[k] -= ax * self.ge[k];
-            let mut sum_a = Vector3::zeros();
+            let dk = dirs[k];
+            let acol = &a[k * n..(k + 1) * n];
             let mut sum_ad = Vector3::zeros();
-            for j in 0..n {
-                let ajk = self.a[(j, k)];
-                if ajk != 0.0 {
-                    let dj = modes.directions[j] * (e[j] * ajk);
-                    sum_a += dj.cross(&ax);
-                    sum_ad += dj;
-                }
+            for ((d, &ajk), &ej) in dirs.iter().zip(acol).zip(e) {
+                sum_ad += d * (ej * ajk);
             }
-            self.hk[k] += -oxa * self.ge[k] - sum_a - ax.cross(&dk) * (0.5 * self.tau[k]);
-            self.w[k] += -dk * ax.transpose() * (0.5 * self.tau[k])
-                - ax * (o * self.ge[k] + ax * self.g1e[k]).transpose()
-                - ax * sum_ad.transpose()
-                + ax * ax.transpose() * (0.5 * self.c[k]);
-            self.trw[k] += -self.ge[k] * ax.dot(&o) - self.g1e[k] + 0.5 * self.c[k];
+            let u = self.y[k] - ax * (0.5 * self.tau[k]);
+            let z = -(o * self.ge[k]) - ax * (self.g1e[k] - 0.5 * self.c[k]) - sum_ad;
+            self.et[k] = modes.first_moment[k] - ax * self.ge[k];
+            self.hk[k] = self.hk0[k] + u.cross(&dk) - oxa * self.ge[k] - sum_ad.cross(&ax);
+            self.w[k] = self.w0[k] + dk * u.transpose() + ax * z.transpose();
+            self.trw[k] = self.trw0[k] + dk.dot(&u) + ax.dot(&z);
         }
         let p_tot = pe - (o * gamma0 + ax * gamma1) * ax.transpose() * 0.5;
         let d_tot = dm - (t3v * ax.transpose() + ax * t3v.transpose()) * 0.5
@@ -266,12 +280,18 @@ impl FlexState {
             return (0.0, Vector3::zeros());
         }
         let ax = modes.axis;
-        let (g0, t3) = (&modes.fs_mass, &modes.fs_cubic);
+        let (g0, t3) = (modes.fs_mass.as_slice(), &modes.fs_cubic);
+        let blocks = &modes.blocks;
         let mut gdd = 0.0;
         for k in 0..n {
-            for l in modes.blocks[k].clone() {
-                gdd += ed[k] * g0[(k, l)] * ed[l];
-            }
+            let b = blocks[k].clone();
+            // G symmetric: column k.
+            let x: f64 = g0[k * n + b.start..k * n + b.end]
+                .iter()
+                .zip(&ed[b])
+                .map(|(g, el)| g * el)
+                .sum();
+            gdd += ed[k] * x;
         }
         let mut v = modes.origin.cross(&ax) * gdd;
         for j in 0..n {
@@ -280,10 +300,14 @@ impl FlexState {
             }
             let mut x = 0.0;
             for k in 0..n {
+                let b = blocks[k].clone();
                 let base = (j * n + k) * n;
-                for l in modes.blocks[k].clone() {
-                    x += t3[base + l] * ed[k] * ed[l];
-                }
+                let y: f64 = t3[base + b.start..base + b.end]
+                    .iter()
+                    .zip(&ed[b])
+                    .map(|(t, el)| t * el)
+                    .sum();
+                x += ed[k] * y;
             }
             v += modes.directions[j].cross(&ax) * (e[j] * x);
         }
@@ -293,11 +317,11 @@ impl FlexState {
             if ed[m] == 0.0 {
                 continue;
             }
-            for nn in modes.blocks[m].clone() {
+            for nn in blocks[m].clone() {
                 let w = ed[m] * ed[nn];
                 let base = (m * n + nn) * n;
-                for k in 0..n {
-                    self.quart[k] += w * self.qe[base + k];
+                for (q, &x) in self.quart.iter_mut().zip(&self.qe[base..base + n]) {
+                    *q += w * x;
                 }
             }
         }
@@ -312,12 +336,15 @@ impl FlexState {
         }
         let ax = modes.axis;
         let dk = modes.directions[k];
+        let n = ed.len();
+        let a = self.a.as_slice();
+        let col = &a[k * n..(k + 1) * n];
         let mut a1 = Vector3::zeros();
         let mut a2 = 0.0;
-        for (j, &edj) in ed.iter().enumerate() {
+        for (j, ((&edj, &ajk), d)) in ed.iter().zip(col).zip(&modes.directions).enumerate() {
             if edj != 0.0 {
-                a1 += modes.directions[j] * (self.a[(j, k)] * edj);
-                a2 += self.a[(k, j)] * edj;
+                a1 += d * (ajk * edj);
+                a2 += a[k + j * n] * edj;
             }
         }
         -(a1.cross(&ax) + ax.cross(&dk) * a2)

@@ -138,7 +138,7 @@ impl Data {
                 b.modes
                     .as_ref()
                     .filter(|_| b.mode_coords.1 > 0)
-                    .map(|m| FlexState::new(m.len()))
+                    .map(FlexState::new)
             })
             .collect();
         let att = model

@@ -14,6 +14,8 @@
 use nalgebra::DVector;
 use thiserror::Error;
 
+use flexkane_integrators::linalg::{cholesky_leading_in_place, cholesky_solve_leading};
+
 use super::composite;
 use super::data::Data;
 use super::rnea::{self, Pass};
@@ -234,7 +236,7 @@ pub fn forward_dynamics<'a>(
     compute_force(model, data, q, v, tau);
     let n = model.dof();
     data.chol.copy_from(&data.mass);
-    cholesky_in_place(&mut data.chol, n).map_err(|(index, pivot)| {
+    cholesky_leading_in_place(&mut data.chol, n).map_err(|(index, pivot)| {
         DynamicsError::NotPositiveDefinite {
             index,
             name: model.coordinates.names[index].clone(),
@@ -242,7 +244,7 @@ pub fn forward_dynamics<'a>(
         }
     })?;
     data.accel.copy_from(&data.force);
-    cholesky_solve(&data.chol, data.accel.as_mut_slice());
+    cholesky_solve_leading(&data.chol, data.accel.as_mut_slice());
     Ok(&data.accel)
 }
 
@@ -296,14 +298,14 @@ pub fn forward_dynamics_prescribed<'a>(
             data.chol[(ra, rb)] = data.mass[(i, j)];
         }
     }
-    cholesky_in_place(&mut data.chol, r).map_err(|(index, pivot)| {
+    cholesky_leading_in_place(&mut data.chol, r).map_err(|(index, pivot)| {
         DynamicsError::NotPositiveDefinite {
             index: data.free[index],
             name: model.coordinates.names[data.free[index]].clone(),
             pivot,
         }
     })?;
-    cholesky_solve(&data.chol, &mut data.rhs.as_mut_slice()[..r]);
+    cholesky_solve_leading(&data.chol, &mut data.rhs.as_mut_slice()[..r]);
     for (ra, &i) in data.free.iter().enumerate() {
         data.accel[i] = data.rhs[ra];
     }
@@ -360,50 +362,4 @@ pub fn inverse_dynamics<'a>(
     add_elastic(model, q, v, &mut tau);
     data.tau = tau;
     Ok(&data.tau)
-}
-
-/// Cholesky factorization of the leading `n×n` block of `l` in place (lower triangle).
-/// Errors with the failing index and pivot.
-pub(crate) fn cholesky_in_place(
-    l: &mut nalgebra::DMatrix<f64>,
-    n: usize,
-) -> Result<(), (usize, f64)> {
-    for j in 0..n {
-        let mut d = l[(j, j)];
-        for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
-        }
-        if !(d > 0.0) || !d.is_finite() {
-            return Err((j, d));
-        }
-        let d = d.sqrt();
-        l[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = l[(i, j)];
-            for k in 0..j {
-                s -= l[(i, k)] * l[(j, k)];
-            }
-            l[(i, j)] = s / d;
-        }
-    }
-    Ok(())
-}
-
-/// Solve `L·Lᵀ·x = b` in place for the leading `x.len()` block of `l` (`x` holds `b` on entry).
-pub(crate) fn cholesky_solve(l: &nalgebra::DMatrix<f64>, x: &mut [f64]) {
-    let n = x.len();
-    for i in 0..n {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[(i, k)] * x[k];
-        }
-        x[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = x[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * x[k];
-        }
-        x[i] = s / l[(i, i)];
-    }
 }

@@ -624,11 +624,13 @@ impl BeamModes {
             for k in self.blocks[m].clone() {
                 let mut inner = 0.0;
                 for l in 0..n {
+                    let b = self.blocks[l].clone();
                     let base = ((m * n + k) * n + l) * n;
-                    let mut x = 0.0;
-                    for p in self.blocks[l].clone() {
-                        x += c[base + p] * e[p];
-                    }
+                    let x: f64 = c[base + b.start..base + b.end]
+                        .iter()
+                        .zip(&e[b])
+                        .map(|(c, ep)| c * ep)
+                        .sum();
                     inner += x * e[l];
                 }
                 f += inner * e[k];
