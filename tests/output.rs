@@ -422,6 +422,7 @@ fn summary_round_trips_through_json() {
             settings: serde_json::json!({ "rtol": 1e-6, "atol": 1e-9 }),
         },
         overrides: serde_json::Map::new(),
+        working_dir: Some("/home/user/flexkane".into()),
     };
     let mut s = Summary::new(inputs, &model);
     assert_eq!(

@@ -213,3 +213,43 @@ fn not_a_run_directory_is_an_input_error() {
     assert_eq!(code, 3, "{err}");
     assert!(err.contains("summary.json"), "{err}");
 }
+
+/// A run records its working directory, so `flexkane replay` finds the robot, the flexibility
+/// and the scenario (all given as relative paths) from any directory.
+#[test]
+fn replay_runs_from_any_directory() {
+    let d = tmp("replay_elsewhere");
+    let (code, out, err) = run(&[
+        "simulate",
+        "robots/paper/paper.urdf",
+        "--flex",
+        "robots/paper/paper_flex_defaults.yaml",
+        "--t-end",
+        "0.2",
+        "--no-plots",
+        "--quiet",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        summary["inputs"]["working_dir"].as_str().map(PathBuf::from),
+        Some(PathBuf::from(env!("CARGO_MANIFEST_DIR")))
+    );
+    let elsewhere = tmp("replay_elsewhere_cwd");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let out = bin()
+        .current_dir(&elsewhere)
+        .arg("replay")
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(d.join("replay.html").is_file());
+}

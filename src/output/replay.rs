@@ -131,16 +131,18 @@ pub fn build_replay(
     let mut warnings = Vec::new();
     let summary = Summary::read(run_dir.join(super::SUMMARY_JSON))?;
     let inputs = &summary.inputs;
-    if !inputs.robot.is_file() {
+    let robot_path = inputs.resolve(&inputs.robot);
+    if !robot_path.is_file() {
         return Err(ReplayError::Input(format!(
-            "{}: the robot {} recorded in inputs.robot is not found (paths are relative to the \
-             directory the run was started from: run `flexkane replay` from there)",
+            "{}: the robot {} recorded in inputs.robot is not found (relative paths resolve \
+             against inputs.working_dir, or the current directory when that is not recorded)",
             run_dir.join(super::SUMMARY_JSON).display(),
-            inputs.robot.display()
+            robot_path.display()
         )));
     }
     // The scenario (when recorded and still there) gives package paths and the environment.
-    let scenario = match &inputs.scenario {
+    let scenario_path = inputs.scenario.as_deref().map(|p| inputs.resolve(p));
+    let scenario = match &scenario_path {
         Some(p) if p.is_file() => match crate::sim::Scenario::from_file(p) {
             Ok(s) => Some(s),
             Err(e) => {
@@ -169,13 +171,14 @@ pub fn build_replay(
         .get("flexibility")
         .and_then(Value::as_str)
         .map(PathBuf::from)
-        .or_else(|| inputs.flexibility.clone());
+        .or_else(|| inputs.flexibility.clone())
+        .map(|p| inputs.resolve(&p));
     let load = LoadOptions {
         flexibility,
         package_paths: package_paths.clone(),
         require_meshes: false,
     };
-    let robot = load_robot(&inputs.robot, &load)?;
+    let robot = load_robot(&robot_path, &load)?;
     let urdf_dir = robot.urdf_dir().to_path_buf();
     let mut env_paths = package_paths.clone();
     if let Some(env) = std::env::var_os("ROS_PACKAGE_PATH") {

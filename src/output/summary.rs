@@ -109,6 +109,22 @@ pub struct Inputs {
     /// `"joint2.stiffness": 1e5`).
     #[serde(default, skip_serializing_if = "Map::is_empty")]
     pub overrides: Map<String, Value>,
+    /// The working directory the run was started from (absolute), against which the relative
+    /// paths above resolve (so a replay can find them from anywhere). Absent in summaries of
+    /// older versions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub working_dir: Option<PathBuf>,
+}
+
+impl Inputs {
+    /// `path` as recorded, or resolved against [`Inputs::working_dir`] when it is relative and
+    /// not found from the current directory.
+    pub fn resolve(&self, path: &std::path::Path) -> PathBuf {
+        match &self.working_dir {
+            Some(w) if path.is_relative() && !path.exists() => w.join(path),
+            _ => path.to_path_buf(),
+        }
+    }
 }
 
 /// The integrator used and its settings, as the scenario gave them.

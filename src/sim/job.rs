@@ -356,6 +356,7 @@ pub fn run_scenario(s: &Scenario, mut opts: JobOptions<'_>) -> Result<JobResult,
             settings,
         },
         overrides: opts.overrides.clone(),
+        working_dir: std::env::current_dir().ok(),
     };
     let dir = s.output.dir.clone();
     let (summary, _) = run_model(

@@ -382,6 +382,7 @@ pub fn run_tracking(
             settings: serde_json::to_value(&s.integrator).unwrap_or_default(),
         },
         overrides: std::mem::take(&mut opts.overrides),
+        working_dir: std::env::current_dir().ok(),
     };
     let mut summary = Summary::new(inputs, &model);
     let st = sim.stats();

@@ -218,11 +218,16 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
                 s.stop
             );
             if let Some(d) = &s.energy_drift {
-                out!(
-                    "energy drift: max |ΔE| = {:.3e} J (relative {:.3e})",
-                    d.max_abs_drift,
-                    d.max_rel_drift.unwrap_or(f64::NAN)
-                );
+                match d.max_rel_drift {
+                    Some(rel) => out!(
+                        "energy drift: max |ΔE| = {:.3e} J (relative {rel:.3e})",
+                        d.max_abs_drift
+                    ),
+                    None => out!(
+                        "energy drift: max |ΔE| = {:.3e} J (no relative value: E(0) = 0)",
+                        d.max_abs_drift
+                    ),
+                }
             }
             for t in &s.max_tip {
                 out!(
