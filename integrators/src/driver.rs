@@ -226,7 +226,16 @@ struct Session {
     buf: DVector<f64>,
     /// An error closed the session.
     failed: bool,
+    /// Consecutive attempts rejected because the system could not be evaluated at a trial
+    /// stage (see [`MAX_SYSTEM_RETRIES`]).
+    system_retries: u32,
 }
+
+/// How many times in a row an adaptive step is retried at a quarter of its size when the system
+/// cannot be evaluated at one of its trial stages (for example a mass matrix that is not
+/// positive definite at a stage far off the solution) before the run stops with that error.
+/// 8 retries shrink the step by 4⁸ ≈ 6.6e4.
+pub const MAX_SYSTEM_RETRIES: u32 = 8;
 
 /// Buffers and counters of one [`Driver::run`].
 struct RunState {
@@ -494,6 +503,7 @@ impl Driver {
             y_old,
             buf,
             failed: false,
+            system_retries: 0,
         });
         Ok(())
     }
@@ -563,9 +573,28 @@ impl Driver {
         }
         let t_new = if clipped { target } else { t + h };
         s.attempts += 1;
-        let outcome = integ
-            .attempt_step(sys, Step { h, t_end: t_new })
-            .map_err(|e| (e, h))?;
+        let outcome = match integ.attempt_step(sys, Step { h, t_end: t_new }) {
+            Ok(o) => o,
+            // A trial stage of an adaptive step left the region where the system is defined:
+            // reject the attempt like a too-large error and retry from the last accepted state
+            // at a quarter of the step (the error stands if that keeps failing).
+            Err(e @ IntegratorError::System { .. })
+                if !s.fixed && s.system_retries < MAX_SYSTEM_RETRIES =>
+            {
+                let hn = h * 0.25;
+                if hn < h_min.max(resolution(t)) {
+                    return Err((e, h));
+                }
+                integ.reset(sys, t, &s.y_old).map_err(|e| (e, h))?;
+                s.system_retries += 1;
+                sys.stats.rejected_steps += 1;
+                s.last_rejected = true;
+                s.h_next = Some(hn);
+                return Ok(false);
+            }
+            Err(e) => return Err((e, h)),
+        };
+        s.system_retries = 0;
         if !outcome.accepted {
             sys.stats.rejected_steps += 1;
             let mut hn = if let Some(hs) = outcome.suggested_h {

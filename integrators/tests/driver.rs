@@ -608,3 +608,85 @@ fn finite_difference_tangents_match_analytic() {
         assert!(d < 1e-8, "{m}: {d}");
     }
 }
+
+/// y' = −y that cannot be evaluated at negative y (like a mass matrix that stops being positive
+/// definite far off the solution): the solution e^(−t) never goes there, only trial stages of a
+/// too-large step do.
+struct PositiveOnly {
+    refused: usize,
+}
+impl OdeSystem for PositiveOnly {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn rhs(&mut self, _t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) -> Result<(), SystemError> {
+        if y[0] < 0.0 {
+            self.refused += 1;
+            return Err(SystemError::InvalidState(format!("y = {} < 0", y[0])));
+        }
+        dy[0] = -y[0];
+        Ok(())
+    }
+}
+
+#[test]
+fn a_trial_stage_the_system_refuses_is_a_rejected_step_not_a_failure() {
+    // An initial step of 5 puts dopri5's stages at negative y; the driver must shrink the step
+    // and go on to the closed form, and a fixed-step run must still report the error.
+    for method in [Method::Dopri5] {
+        let mut cfg = config(method, 1e-8, 1e-10);
+        cfg.common.initial_step = Some(5.0);
+        let mut sys = PositiveOnly { refused: 0 };
+        let mut h = SystemHandle::first_order(&mut sys);
+        let mut driver = Driver::from_config(&cfg).unwrap();
+        let mut opts = RunOptions {
+            output_times: vec![3.0],
+            ..RunOptions::default()
+        };
+        let mut last = f64::NAN;
+        let sol = driver
+            .run(
+                &mut h,
+                0.0,
+                &DVector::from_element(1, 1.0),
+                3.0,
+                &mut opts,
+                &mut |s| {
+                    last = s.y[0];
+                    Flow::Continue
+                },
+            )
+            .unwrap_or_else(|e| panic!("{method:?}: {}", e.error));
+        let rejected = sol.stats.rejected_steps;
+        drop(h);
+        println!(
+            "{method:?}: {} evaluations refused, {rejected} steps rejected, y(3) = {last}",
+            sys.refused
+        );
+        assert!(sys.refused > 0, "{method:?}: the test must probe y < 0");
+        assert!(
+            (last - (-3.0f64).exp()).abs() < 1e-6,
+            "{method:?}: y(3) = {last}"
+        );
+    }
+    let mut cfg = config(Method::Rk4, 1e-6, 1e-8);
+    cfg.common.initial_step = Some(5.0);
+    let mut sys = PositiveOnly { refused: 0 };
+    let mut h = SystemHandle::first_order(&mut sys);
+    let mut driver = Driver::from_config(&cfg).unwrap();
+    let err = driver
+        .run(
+            &mut h,
+            0.0,
+            &DVector::from_element(1, 1.0),
+            10.0,
+            &mut RunOptions::default(),
+            &mut |_| Flow::Continue,
+        )
+        .unwrap_err();
+    assert!(
+        matches!(err.error, IntegratorError::System { .. }),
+        "{:?}",
+        err.error
+    );
+}
