@@ -267,6 +267,11 @@ def flexkane_settings(quick):
     for m in ("radau5", "dopri5"):
         for r in tols:
             out.append((f"{m} rtol {r:g}", ["--integrator", m, "--rtol", f"{r:g}", "--atol", f"{r * 1e-2:g}"]))
+    # Engineering tolerances: a loose relative tolerance with an absolute one at the scale of
+    # the deflections that matter (0.3-1 mm; modal coordinates are tip deflections in m).
+    for r, a in [(1e-2, 1e-3), (1e-2, 3e-4), (3e-3, 3e-4)]:
+        out.append((f"radau5 rtol {r:g} atol {a:g}",
+                    ["--integrator", "radau5", "--rtol", f"{r:g}", "--atol", f"{a:g}"]))
     for m in ("generalized-alpha", "hht-alpha"):
         for r in ([1e-3, 1e-4] if not quick else [1e-3]):
             out.append((f"{m} rtol {r:g}", ["--integrator", m, "--rtol", f"{r:g}", "--atol", f"{r * 1e-2:g}"]))

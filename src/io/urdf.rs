@@ -759,6 +759,122 @@ pub(crate) fn check_inertia(i: &Matrix3<f64>) -> Result<(), String> {
     Ok(())
 }
 
+/// Where a malformed document went wrong, in words: the tag left without its closing `>`, or the
+/// innermost element still open at the error (its name and `name` attribute, and where it
+/// opened). Scans the text up to the error position (1-based `row`, `col` in characters);
+/// empty when nothing useful is found.
+fn xml_context(text: &str, row: usize, col: usize) -> String {
+    let Some(line_start) = text
+        .split_inclusive('\n')
+        .take(row.saturating_sub(1))
+        .map(str::len)
+        .try_fold(0usize, |a, l| Some(a + l))
+    else {
+        return String::new();
+    };
+    let end = text[line_start..]
+        .char_indices()
+        .nth(col.saturating_sub(1))
+        .map_or(text.len(), |(i, _)| line_start + i);
+    let pos = |offset: usize| {
+        let before = &text[..offset];
+        let line = before.matches('\n').count() + 1;
+        let col = before[before.rfind('\n').map_or(0, |i| i + 1)..]
+            .chars()
+            .count()
+            + 1;
+        (line, col)
+    };
+    let bytes = text.as_bytes();
+    // (name, `name` attribute, offset of '<')
+    let mut open: Vec<(String, Option<String>, usize)> = Vec::new();
+    let mut i = 0;
+    while i < end {
+        if bytes[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &text[i..];
+        let skip_to = |close: &str| rest.find(close).map(|k| i + k + close.len());
+        let next = if rest.starts_with("<!--") {
+            skip_to("-->")
+        } else if rest.starts_with("<![CDATA[") {
+            skip_to("]]>")
+        } else if rest.starts_with("<?") {
+            skip_to("?>")
+        } else if rest.starts_with("<!") {
+            skip_to(">")
+        } else {
+            // A tag: find its '>' outside quotes.
+            let mut quote = None;
+            let mut close = None;
+            for (k, c) in rest.char_indices().skip(1) {
+                match (quote, c) {
+                    (Some(q), c) if c == q => quote = None,
+                    (Some(_), _) => {}
+                    (None, '"' | '\'') => quote = Some(c),
+                    (None, '>') => {
+                        close = Some(k);
+                        break;
+                    }
+                    (None, '<') => break,
+                    _ => {}
+                }
+            }
+            match close {
+                Some(k) if i + k < end => {
+                    let tag = &rest[1..k];
+                    if let Some(name) = tag.strip_prefix('/') {
+                        let name = name.trim();
+                        if let Some(p) = open.iter().rposition(|(n, _, _)| n == name) {
+                            open.truncate(p);
+                        }
+                    } else if !tag.ends_with('/') {
+                        let name: String = tag
+                            .chars()
+                            .take_while(|c| !c.is_whitespace() && *c != '/')
+                            .collect();
+                        let attr = tag.find("name=").and_then(|a| {
+                            let v = &tag[a + 5..];
+                            let q = v.chars().next().filter(|q| matches!(q, '"' | '\''))?;
+                            let v = &v[1..];
+                            Some(v[..v.find(q)?].chars().take(60).collect::<String>())
+                        });
+                        open.push((name, attr, i));
+                    }
+                    Some(i + k + 1)
+                }
+                _ => {
+                    let (l, c) = pos(i);
+                    let head: String = std::iter::once('<')
+                        .chain(
+                            rest[1..]
+                                .chars()
+                                .take_while(|c| !c.is_whitespace() && !matches!(c, '<' | '>')),
+                        )
+                        .take(40)
+                        .collect();
+                    return format!(" (the tag `{head}` at {l}:{c} has no closing '>')");
+                }
+            }
+        };
+        match next {
+            Some(n) => i = n,
+            None => break,
+        }
+    }
+    match open.last() {
+        Some((name, attr, at)) => {
+            let (l, c) = pos(*at);
+            let named = attr
+                .as_ref()
+                .map_or(String::new(), |a| format!(" name=\"{a}\""));
+            format!(" (inside <{name}{named}> opened at {l}:{c})")
+        }
+        None => String::new(),
+    }
+}
+
 /// Read a URDF document. Returns `None` when the XML itself is malformed (reported).
 pub(crate) fn read(text: &str, file: &Path, sink: &mut Sink) -> Option<XRobot> {
     let opts = roxmltree::ParsingOptions {
@@ -776,9 +892,10 @@ pub(crate) fn read(text: &str, file: &Path, sink: &mut Sink) -> Option<XRobot> {
                     msg.truncate(i);
                 }
             }
+            let context = xml_context(text, p.row as usize, p.col as usize);
             sink.error(
                 &Loc::new(file, p.row as usize, p.col as usize, "XML"),
-                format!("malformed XML: {msg}"),
+                format!("malformed XML: {msg}{context}"),
             );
             return None;
         }
