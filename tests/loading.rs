@@ -890,3 +890,37 @@ fn kinematics_key_inline_yaml_and_errors() {
         r.warnings
     );
 }
+
+/// The library conveniences a user meets first: `Model::from_urdf`, coordinate vectors by name,
+/// a link's tip deflection by name.
+#[test]
+fn model_from_urdf_and_by_name_helpers() {
+    let root = repo().join("robots/paper");
+    let model = flexkane::model::Model::from_urdf(
+        root.join("paper.urdf"),
+        Some(root.join("paper_flex_defaults.yaml")),
+    )
+    .unwrap();
+    let q = model
+        .coordinate_vector(&[("joint2", 0.3), ("link2.z1", 0.05)])
+        .unwrap();
+    assert_eq!(q[model.coordinates.index("joint2").unwrap()], 0.3);
+    assert_eq!(q.iter().filter(|x| **x != 0.0).count(), 2);
+    let e = model.coordinate_vector(&[("elbow", 1.0)]).unwrap_err();
+    assert!(
+        e.to_string().contains("\"elbow\"") && e.to_string().contains("joint2.motor"),
+        "{e}"
+    );
+    let tip = flexkane::kane::tip_deflection(&model, &q, "link2").unwrap();
+    // A clamped-mass mode is scaled to a tip value of 1: the tip z deflection is e_z1.
+    assert!((tip.displacement_beam.z - 0.05).abs() < 1e-12, "{tip:?}");
+    assert!(tip.displacement_beam.x < 0.0, "foreshortened: {tip:?}");
+    assert!(flexkane::kane::tip_deflection(&model, &q, "link3").is_none());
+    // A failed load carries the positioned diagnostics.
+    let err = flexkane::model::Model::from_urdf(
+        repo().join("robots/invalid/unclosed_tag.urdf"),
+        None::<&std::path::Path>,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("unclosed_tag.urdf:8:3"), "{err}");
+}

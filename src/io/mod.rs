@@ -76,6 +76,32 @@ impl LoadedRobot {
     }
 }
 
+impl crate::model::Model {
+    /// Load a model from a URDF file and an optional flexibility YAML overlay, with the
+    /// defaults of [`load_robot`] (no extra package paths, missing meshes are warnings). The
+    /// diagnostics of a failed load are in the error (every problem, with file, line and
+    /// element); warnings of a successful one are dropped — use [`load_robot`] to see them.
+    ///
+    /// ```
+    /// let model = flexkane::model::Model::from_urdf(
+    ///     concat!(env!("CARGO_MANIFEST_DIR"), "/robots/paper/paper.urdf"),
+    ///     Some(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/paper/paper_flex.yaml")),
+    /// )
+    /// .unwrap();
+    /// assert_eq!(model.dof(), 14);
+    /// ```
+    pub fn from_urdf(
+        urdf: impl AsRef<Path>,
+        flexibility: Option<impl AsRef<Path>>,
+    ) -> Result<crate::model::Model, LoadError> {
+        let opts = LoadOptions {
+            flexibility: flexibility.map(|p| p.as_ref().to_path_buf()),
+            ..LoadOptions::default()
+        };
+        load_robot(urdf.as_ref(), &opts).map(|r| r.model)
+    }
+}
+
 /// Load a URDF file, its inline flexibility data and the optional YAML overlay into a [`Model`].
 ///
 /// Package paths are `opts.package_paths` followed by the entries of `ROS_PACKAGE_PATH`.

@@ -121,3 +121,10 @@ pub fn tip_deflections<'a>(
         })
     })
 }
+
+/// Tip deflection of the flexible link `link` (a URDF link name) for coordinates `q`; `None`
+/// when the model has no such link or it is not flexible.
+pub fn tip_deflection(model: &Model, q: &DVector<f64>, link: &str) -> Option<TipDeflection> {
+    let body = model.body_of_link(link)?;
+    tip_deflections(model, q).find(|t| t.body == body)
+}

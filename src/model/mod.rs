@@ -314,6 +314,32 @@ impl Model {
         self.coordinates.len()
     }
 
+    /// A coordinate vector (length [`Model::dof`], zero elsewhere) from `(name, value)` pairs,
+    /// names as in [`CoordinateLayout::names`] (`joint2`, `joint2.motor`, `link1.y1`, ...);
+    /// values in rad, m, or per second for rates. An unknown name is an error that lists the
+    /// model's coordinates.
+    pub fn coordinate_vector(
+        &self,
+        values: &[(&str, f64)],
+    ) -> Result<nalgebra::DVector<f64>, crate::error::ModelError> {
+        let mut x = nalgebra::DVector::zeros(self.dof());
+        for &(name, value) in values {
+            let i =
+                self.coordinates
+                    .index(name)
+                    .ok_or_else(|| crate::error::ModelError::Invalid {
+                        element: format!("coordinate \"{name}\""),
+                        message: format!(
+                            "not a coordinate of model \"{}\"; expected one of: {}",
+                            self.name,
+                            self.coordinates.names.join(", ")
+                        ),
+                    })?;
+            x[i] = value;
+        }
+        Ok(x)
+    }
+
     /// Index of the body whose link (or one of whose merged links) has this name.
     pub fn body_of_link(&self, link: &str) -> Option<usize> {
         self.bodies
