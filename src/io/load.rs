@@ -120,6 +120,9 @@ enum Visit {
     },
 }
 
+/// Load phases: names → tree → cycles → flexibility overlay → transmissions → joint checks →
+/// meshes → bodies (fixed joints merged) → the model. Every phase reports into `sink`, so one
+/// load gives the complete list of problems; the model is built only when none is an error.
 fn build(
     xr: &XRobot,
     ff: Option<&FlexFile>,
@@ -128,81 +131,162 @@ fn build(
     package_paths: &[PathBuf],
     require_meshes: bool,
 ) -> (Option<crate::model::Model>, Option<Vector3<f64>>) {
-    // Names.
-    let mut link_ix: HashMap<&str, usize> = HashMap::new();
-    for (i, l) in xr.links.iter().enumerate() {
-        if let Some(&first) = link_ix.get(l.name.as_str()) {
-            sink.error(
-                &l.loc,
-                format!(
-                    "duplicate link name (first defined at line {})",
-                    xr.links[first].loc.line.unwrap_or(0)
-                ),
-            );
-        } else {
-            link_ix.insert(&l.name, i);
-        }
-    }
-    let mut joint_ix: HashMap<&str, usize> = HashMap::new();
-    for (i, j) in xr.joints.iter().enumerate() {
-        if let Some(&first) = joint_ix.get(j.name.as_str()) {
-            sink.error(
-                &j.loc,
-                format!(
-                    "duplicate joint name (first defined at line {})",
-                    xr.joints[first].loc.line.unwrap_or(0)
-                ),
-            );
-        } else {
-            joint_ix.insert(&j.name, i);
-        }
-    }
-    let link_names = || xr.links.iter().map(|l| l.name.as_str());
-    let joint_names = || xr.joints.iter().map(|j| j.name.as_str());
-
-    // Tree.
-    let mut tree_ok = true;
-    let mut parent_of: Vec<Option<usize>> = vec![None; xr.links.len()];
-    let mut children_of: Vec<Vec<usize>> = vec![Vec::new(); xr.links.len()];
-    for (ji, j) in xr.joints.iter().enumerate() {
-        if joint_ix.get(j.name.as_str()) != Some(&ji) {
-            tree_ok = false;
-            continue;
-        }
-        let mut find = |r: &Option<Located<String>>, what: &str| -> Option<usize> {
-            let r = r.as_ref()?;
-            match link_ix.get(r.value.as_str()) {
-                Some(&i) => Some(i),
-                None => {
-                    sink.error(
-                        &r.loc,
-                        format!(
-                            "{what} link \"{}\" does not exist{}",
-                            r.value,
-                            did_you_mean(&r.value, link_names())
-                        ),
-                    );
-                    None
-                }
+    let names = Names::index(xr, sink);
+    let mut tree = Tree::link(xr, &names, sink);
+    report_cycles(xr, &names, &mut tree, sink);
+    let flex = Flex::overlay(xr, ff, &names, sink);
+    let reduction = transmissions(xr, &names, sink);
+    check_joints(xr, &names, &flex, sink);
+    check_meshes(xr, urdf_dir, package_paths, require_meshes, sink);
+    if !tree.ok
+        || tree.roots.len() != 1
+        || xr
+            .joints
+            .iter()
+            .any(|j| j.kind.is_none() || j.parent.is_none() || j.child.is_none())
+    {
+        // Beam checks that need no tree still run, for a complete report.
+        for (li, lf) in flex.link.iter().enumerate() {
+            if lf.has_beam_data() {
+                let _ = beam_for(
+                    xr,
+                    li,
+                    lf,
+                    flex.link_loc[li].as_ref(),
+                    &tree.children_of,
+                    (flex.stiffening, flex.kinematics),
+                    sink,
+                    &xr.links[li].inertia,
+                );
             }
-        };
-        let p = find(&j.parent, "parent");
-        let c = find(&j.child, "child");
-        let (Some(p), Some(c)) = (p, c) else {
-            tree_ok = false;
-            continue;
-        };
-        if p == c {
-            sink.error(
-                &j.loc,
-                format!("the joint connects link \"{}\" to itself", xr.links[p].name),
-            );
-            tree_ok = false;
-            continue;
         }
-        if let Some(prev) = parent_of[c] {
-            let pj = &xr.joints[prev];
-            sink.error(
+        return (None, flex.gravity);
+    }
+    let (bodies, merged_via) = collect_bodies(xr, &names, &tree, &flex);
+    let parts = Parts {
+        names: &names,
+        tree: &tree,
+        flex: &flex,
+        reduction: &reduction,
+    };
+    let model = assemble_model(xr, &parts, &bodies, &merged_via, sink);
+    (model, flex.gravity)
+}
+
+/// The link and joint indices by name (the first of duplicates; later ones are errors).
+struct Names<'a> {
+    link: HashMap<&'a str, usize>,
+    joint: HashMap<&'a str, usize>,
+}
+
+impl<'a> Names<'a> {
+    fn index(xr: &'a XRobot, sink: &mut Sink) -> Self {
+        let mut link_ix: HashMap<&str, usize> = HashMap::new();
+        for (i, l) in xr.links.iter().enumerate() {
+            if let Some(&first) = link_ix.get(l.name.as_str()) {
+                sink.error(
+                    &l.loc,
+                    format!(
+                        "duplicate link name (first defined at line {})",
+                        xr.links[first].loc.line.unwrap_or(0)
+                    ),
+                );
+            } else {
+                link_ix.insert(&l.name, i);
+            }
+        }
+        let mut joint_ix: HashMap<&str, usize> = HashMap::new();
+        for (i, j) in xr.joints.iter().enumerate() {
+            if let Some(&first) = joint_ix.get(j.name.as_str()) {
+                sink.error(
+                    &j.loc,
+                    format!(
+                        "duplicate joint name (first defined at line {})",
+                        xr.joints[first].loc.line.unwrap_or(0)
+                    ),
+                );
+            } else {
+                joint_ix.insert(&j.name, i);
+            }
+        }
+        Names {
+            link: link_ix,
+            joint: joint_ix,
+        }
+    }
+
+    /// The child link of joint `ji` (which must name an existing link).
+    fn child_link(&self, xr: &XRobot, ji: usize) -> usize {
+        self.link[xr.joints[ji]
+            .child
+            .as_ref()
+            .map_or("", |c| c.value.as_str())]
+    }
+
+    /// The parent link of joint `ji` (which must name an existing link).
+    fn parent_link(&self, xr: &XRobot, ji: usize) -> usize {
+        self.link[xr.joints[ji]
+            .parent
+            .as_ref()
+            .map_or("", |c| c.value.as_str())]
+    }
+}
+
+/// The kinematic tree: each link's parent joint and child joints, the roots, and whether it is
+/// one well-formed tree so far.
+struct Tree {
+    ok: bool,
+    parent_of: Vec<Option<usize>>,
+    children_of: Vec<Vec<usize>>,
+    roots: Vec<usize>,
+}
+
+impl Tree {
+    /// Connect the links through the joints (unknown links, self-loops, second parents and
+    /// several roots are errors).
+    fn link(xr: &XRobot, names: &Names<'_>, sink: &mut Sink) -> Self {
+        let mut tree_ok = true;
+        let mut parent_of: Vec<Option<usize>> = vec![None; xr.links.len()];
+        let mut children_of: Vec<Vec<usize>> = vec![Vec::new(); xr.links.len()];
+        for (ji, j) in xr.joints.iter().enumerate() {
+            if names.joint.get(j.name.as_str()) != Some(&ji) {
+                tree_ok = false;
+                continue;
+            }
+            let mut find = |r: &Option<Located<String>>, what: &str| -> Option<usize> {
+                let r = r.as_ref()?;
+                match names.link.get(r.value.as_str()) {
+                    Some(&i) => Some(i),
+                    None => {
+                        sink.error(
+                            &r.loc,
+                            format!(
+                                "{what} link \"{}\" does not exist{}",
+                                r.value,
+                                did_you_mean(&r.value, xr.links.iter().map(|l| l.name.as_str()))
+                            ),
+                        );
+                        None
+                    }
+                }
+            };
+            let p = find(&j.parent, "parent");
+            let c = find(&j.child, "child");
+            let (Some(p), Some(c)) = (p, c) else {
+                tree_ok = false;
+                continue;
+            };
+            if p == c {
+                sink.error(
+                    &j.loc,
+                    format!("the joint connects link \"{}\" to itself", xr.links[p].name),
+                );
+                tree_ok = false;
+                continue;
+            }
+            if let Some(prev) = parent_of[c] {
+                let pj = &xr.joints[prev];
+                sink.error(
                 &j.child.as_ref().map(|c| c.loc.clone()).unwrap_or_else(|| j.loc.clone()),
                 format!(
                     "link \"{}\" already has a parent joint (\"{}\", line {}): a link has at most one parent",
@@ -211,68 +295,69 @@ fn build(
                     pj.loc.line.unwrap_or(0)
                 ),
             );
-            tree_ok = false;
-            continue;
+                tree_ok = false;
+                continue;
+            }
+            parent_of[c] = Some(ji);
+            children_of[p].push(ji);
         }
-        parent_of[c] = Some(ji);
-        children_of[p].push(ji);
-    }
-    let child_link = |ji: usize| -> usize {
-        link_ix[xr.joints[ji]
-            .child
-            .as_ref()
-            .map_or("", |c| c.value.as_str())]
-    };
-    let parent_link = |ji: usize| -> usize {
-        link_ix[xr.joints[ji]
-            .parent
-            .as_ref()
-            .map_or("", |c| c.value.as_str())]
-    };
 
-    let roots: Vec<usize> = (0..xr.links.len())
-        .filter(|&i| parent_of[i].is_none() && link_ix.get(xr.links[i].name.as_str()) == Some(&i))
-        .collect();
-    if xr.links.is_empty() {
-        sink.error(&xr.loc, "the robot has no <link>");
-        tree_ok = false;
-    } else if roots.len() > 1 && tree_ok {
-        let list: Vec<String> = roots
-            .iter()
-            .map(|&r| {
-                format!(
-                    "\"{}\" (line {})",
-                    xr.links[r].name,
-                    xr.links[r].loc.line.unwrap_or(0)
-                )
+        let roots: Vec<usize> = (0..xr.links.len())
+            .filter(|&i| {
+                parent_of[i].is_none() && names.link.get(xr.links[i].name.as_str()) == Some(&i)
             })
             .collect();
-        sink.error(
+        if xr.links.is_empty() {
+            sink.error(&xr.loc, "the robot has no <link>");
+            tree_ok = false;
+        } else if roots.len() > 1 && tree_ok {
+            let list: Vec<String> = roots
+                .iter()
+                .map(|&r| {
+                    format!(
+                        "\"{}\" (line {})",
+                        xr.links[r].name,
+                        xr.links[r].loc.line.unwrap_or(0)
+                    )
+                })
+                .collect();
+            sink.error(
             &xr.loc,
             format!(
                 "several root links: {}; a URDF is one tree: connect them with joints (a fixed joint to the base)",
                 list.join(", ")
             ),
         );
-        tree_ok = false;
+            tree_ok = false;
+        }
+        Tree {
+            ok: tree_ok,
+            parent_of,
+            children_of,
+            roots,
+        }
     }
-    // Cycles: links not reachable from a root.
+}
+
+/// Links not reachable from a root lie on a cycle (or below one): report each cycle once, by
+/// its joints; a tree without a root is an error too.
+fn report_cycles(xr: &XRobot, names: &Names<'_>, tree: &mut Tree, sink: &mut Sink) {
     let mut reached = vec![false; xr.links.len()];
-    let mut stack: Vec<usize> = roots.clone();
+    let mut stack: Vec<usize> = tree.roots.clone();
     while let Some(l) = stack.pop() {
         if reached[l] {
             continue;
         }
         reached[l] = true;
-        for &j in &children_of[l] {
-            stack.push(child_link(j));
+        for &j in &tree.children_of[l] {
+            stack.push(names.child_link(xr, j));
         }
     }
     let mut in_reported = vec![false; xr.links.len()];
     for start in 0..xr.links.len() {
         if reached[start]
             || in_reported[start]
-            || link_ix.get(xr.links[start].name.as_str()) != Some(&start)
+            || names.link.get(xr.links[start].name.as_str()) != Some(&start)
         {
             continue;
         }
@@ -283,12 +368,12 @@ fn build(
         while !on_path[l] {
             on_path[l] = true;
             seen.push(l);
-            match parent_of[l] {
-                Some(j) => l = parent_link(j),
+            match tree.parent_of[l] {
+                Some(j) => l = names.parent_link(xr, j),
                 None => break,
             }
         }
-        if parent_of[l].is_none() || in_reported[l] {
+        if tree.parent_of[l].is_none() || in_reported[l] {
             continue;
         }
         let Some(pos) = seen.iter().position(|&x| x == l) else {
@@ -298,9 +383,9 @@ fn build(
         if cycle.iter().any(|&c| in_reported[c]) {
             continue;
         }
-        let mut joints: Vec<usize> = cycle.iter().filter_map(|&c| parent_of[c]).collect();
+        let mut joints: Vec<usize> = cycle.iter().filter_map(|&c| tree.parent_of[c]).collect();
         joints.sort();
-        let names: Vec<String> = joints
+        let joint_list: Vec<String> = joints
             .iter()
             .map(|&j| format!("\"{}\"", xr.joints[j].name))
             .collect();
@@ -309,7 +394,7 @@ fn build(
             &xr.joints[last].loc,
             format!(
                 "the joints {} form a cycle (link \"{}\" is its own ancestor): a URDF must be a tree",
-                names.join(", "),
+                joint_list.join(", "),
                 xr.links[l].name
             ),
         );
@@ -320,88 +405,116 @@ fn build(
                 continue;
             }
             in_reported[c] = true;
-            for &j in &children_of[c] {
-                st.push(child_link(j));
+            for &j in &tree.children_of[c] {
+                st.push(names.child_link(xr, j));
             }
         }
-        tree_ok = false;
+        tree.ok = false;
     }
-    if roots.is_empty() && !xr.links.is_empty() && tree_ok {
+    if tree.roots.is_empty() && !xr.links.is_empty() && tree.ok {
         sink.error(&xr.loc, "no root link: every link has a parent joint");
-        tree_ok = false;
+        tree.ok = false;
     }
+}
 
-    // Flexibility data: inline, overlaid by the YAML.
-    let mut joint_flex: Vec<JointFlex> = xr
-        .joints
-        .iter()
-        .map(|j| j.flex.clone().unwrap_or_default())
-        .collect();
-    let mut joint_flex_loc: Vec<Option<Loc>> =
-        xr.joints.iter().map(|j| j.flex_loc.clone()).collect();
-    let mut link_flex: Vec<LinkFlex> = xr
-        .links
-        .iter()
-        .map(|l| l.flex.clone().unwrap_or_default())
-        .collect();
-    let mut link_flex_loc: Vec<Option<Loc>> = xr.links.iter().map(|l| l.flex_loc.clone()).collect();
-    if let Some(ff) = ff {
-        for (name, jf) in &ff.joints {
-            match joint_ix.get(name.value.as_str()) {
-                Some(&j) => {
-                    joint_flex[j] = std::mem::take(&mut joint_flex[j]).overlaid(jf.clone());
-                    joint_flex_loc[j] = Some(name.loc.clone());
+/// The flexibility data of every joint and link, inline overlaid by the YAML key by key, with
+/// where each entry was given, and the global settings.
+struct Flex {
+    joint: Vec<JointFlex>,
+    joint_loc: Vec<Option<Loc>>,
+    link: Vec<LinkFlex>,
+    link_loc: Vec<Option<Loc>>,
+    stiffening: bool,
+    kinematics: BeamKinematics,
+    gravity: Option<Vector3<f64>>,
+}
+
+impl Flex {
+    fn overlay(xr: &XRobot, ff: Option<&FlexFile>, names: &Names<'_>, sink: &mut Sink) -> Self {
+        let mut joint_flex: Vec<JointFlex> = xr
+            .joints
+            .iter()
+            .map(|j| j.flex.clone().unwrap_or_default())
+            .collect();
+        let mut joint_flex_loc: Vec<Option<Loc>> =
+            xr.joints.iter().map(|j| j.flex_loc.clone()).collect();
+        let mut link_flex: Vec<LinkFlex> = xr
+            .links
+            .iter()
+            .map(|l| l.flex.clone().unwrap_or_default())
+            .collect();
+        let mut link_flex_loc: Vec<Option<Loc>> =
+            xr.links.iter().map(|l| l.flex_loc.clone()).collect();
+        if let Some(ff) = ff {
+            for (name, jf) in &ff.joints {
+                match names.joint.get(name.value.as_str()) {
+                    Some(&j) => {
+                        joint_flex[j] = std::mem::take(&mut joint_flex[j]).overlaid(jf.clone());
+                        joint_flex_loc[j] = Some(name.loc.clone());
+                    }
+                    None => {
+                        let hint = if names.link.contains_key(name.value.as_str()) {
+                            format!(" (\"{}\" is a link: put it under links)", name.value)
+                        } else {
+                            did_you_mean(&name.value, xr.joints.iter().map(|j| j.name.as_str()))
+                        };
+                        sink.error(
+                            &name.loc,
+                            format!("the URDF has no joint named \"{}\"{hint}", name.value),
+                        );
+                    }
                 }
-                None => {
-                    let hint = if link_ix.contains_key(name.value.as_str()) {
-                        format!(" (\"{}\" is a link: put it under links)", name.value)
-                    } else {
-                        did_you_mean(&name.value, joint_names())
-                    };
-                    sink.error(
-                        &name.loc,
-                        format!("the URDF has no joint named \"{}\"{hint}", name.value),
-                    );
+            }
+            for (name, lf) in &ff.links {
+                match names.link.get(name.value.as_str()) {
+                    Some(&l) => {
+                        link_flex[l] = std::mem::take(&mut link_flex[l]).overlaid(lf.clone());
+                        link_flex_loc[l] = Some(name.loc.clone());
+                    }
+                    None => {
+                        let hint = if names.joint.contains_key(name.value.as_str()) {
+                            format!(" (\"{}\" is a joint: put it under joints)", name.value)
+                        } else {
+                            did_you_mean(&name.value, xr.links.iter().map(|l| l.name.as_str()))
+                        };
+                        sink.error(
+                            &name.loc,
+                            format!("the URDF has no link named \"{}\"{hint}", name.value),
+                        );
+                    }
                 }
             }
         }
-        for (name, lf) in &ff.links {
-            match link_ix.get(name.value.as_str()) {
-                Some(&l) => {
-                    link_flex[l] = std::mem::take(&mut link_flex[l]).overlaid(lf.clone());
-                    link_flex_loc[l] = Some(name.loc.clone());
-                }
-                None => {
-                    let hint = if joint_ix.contains_key(name.value.as_str()) {
-                        format!(" (\"{}\" is a joint: put it under joints)", name.value)
-                    } else {
-                        did_you_mean(&name.value, link_names())
-                    };
-                    sink.error(
-                        &name.loc,
-                        format!("the URDF has no link named \"{}\"{hint}", name.value),
-                    );
-                }
-            }
+        let global_stiffening = ff
+            .and_then(|f| f.geometric_stiffening.as_ref())
+            .or(xr.geometric_stiffening.as_ref())
+            .is_none_or(|b| b.value);
+        let global_kinematics = ff
+            .and_then(|f| f.kinematics.as_ref())
+            .or(xr.kinematics.as_ref())
+            .map_or(BeamKinematics::SecondOrder, |k| k.value);
+        let gravity = ff
+            .and_then(|f| f.gravity.as_ref())
+            .or(xr.gravity.as_ref())
+            .map(|g| g.value);
+
+        Flex {
+            joint: joint_flex,
+            joint_loc: joint_flex_loc,
+            link: link_flex,
+            link_loc: link_flex_loc,
+            stiffening: global_stiffening,
+            kinematics: global_kinematics,
+            gravity,
         }
     }
-    let global_stiffening = ff
-        .and_then(|f| f.geometric_stiffening.as_ref())
-        .or(xr.geometric_stiffening.as_ref())
-        .is_none_or(|b| b.value);
-    let global_kinematics = ff
-        .and_then(|f| f.kinematics.as_ref())
-        .or(xr.kinematics.as_ref())
-        .map_or(BeamKinematics::SecondOrder, |k| k.value);
-    let gravity = ff
-        .and_then(|f| f.gravity.as_ref())
-        .or(xr.gravity.as_ref())
-        .map(|g| g.value);
+}
 
-    // Transmissions.
+/// Gear reductions of the `<transmission>` elements, by joint index (unknown joints warned).
+fn transmissions(xr: &XRobot, names: &Names<'_>, sink: &mut Sink) -> HashMap<usize, f64> {
     let mut reduction: HashMap<usize, f64> = HashMap::new();
     for t in &xr.transmissions {
-        match joint_ix.get(t.joint.value.as_str()) {
+        match names.joint.get(t.joint.value.as_str()) {
             Some(&j) => {
                 reduction.insert(j, t.reduction.value);
             }
@@ -410,21 +523,26 @@ fn build(
                 format!(
                     "the transmission's joint \"{}\" does not exist{}; transmission ignored",
                     t.joint.value,
-                    did_you_mean(&t.joint.value, joint_names())
+                    did_you_mean(&t.joint.value, xr.joints.iter().map(|j| j.name.as_str()))
                 ),
             ),
         }
     }
 
-    // Joint-level checks that do not need the tree.
+    reduction
+}
+
+/// Joint-level checks that do not need the tree: flexibility on fixed joints, damping without
+/// a spring, mimic joints.
+fn check_joints(xr: &XRobot, names: &Names<'_>, flex: &Flex, sink: &mut Sink) {
     for (ji, j) in xr.joints.iter().enumerate() {
-        let jf = &joint_flex[ji];
+        let jf = &flex.joint[ji];
         let has_flex = jf.stiffness.is_some()
             || jf.damping.is_some()
             || jf.gear_ratio.is_some()
             || jf.rotor_inertia.is_some();
         if j.kind == Some(XKind::Fixed) && has_flex {
-            let loc = joint_flex_loc[ji].clone().unwrap_or_else(|| j.loc.clone());
+            let loc = flex.joint_loc[ji].clone().unwrap_or_else(|| j.loc.clone());
             sink.error(&loc, format!("joint \"{}\" is fixed: flexibility data needs a revolute, continuous or prismatic joint", j.name));
         }
         if jf.stiffness.is_none() {
@@ -436,7 +554,7 @@ fn build(
             }
         }
         if let Some(m) = &j.mimic {
-            if joint_ix.contains_key(m.value.joint.as_str()) {
+            if names.joint.contains_key(m.value.joint.as_str()) {
                 sink.warn(
                     &m.loc,
                     format!(
@@ -450,14 +568,22 @@ fn build(
                     format!(
                         "the mimicked joint \"{}\" does not exist{}",
                         m.value.joint,
-                        did_you_mean(&m.value.joint, joint_names())
+                        did_you_mean(&m.value.joint, xr.joints.iter().map(|j| j.name.as_str()))
                     ),
                 );
             }
         }
     }
+}
 
-    // Meshes.
+/// Every mesh must resolve (an error when collision needs meshes, else a warning).
+fn check_meshes(
+    xr: &XRobot,
+    urdf_dir: &Path,
+    package_paths: &[PathBuf],
+    require_meshes: bool,
+    sink: &mut Sink,
+) {
     for l in &xr.links {
         for (uri, loc) in &l.meshes {
             if let Err(msg) = mesh::resolve_mesh_path(uri, urdf_dir, package_paths) {
@@ -472,36 +598,19 @@ fn build(
             }
         }
     }
+}
 
-    if !tree_ok
-        || roots.len() != 1
-        || xr
-            .joints
-            .iter()
-            .any(|j| j.kind.is_none() || j.parent.is_none() || j.child.is_none())
-    {
-        // Beam checks that need no tree still run, for a complete report.
-        for (li, lf) in link_flex.iter().enumerate() {
-            if lf.has_beam_data() {
-                let _ = beam_for(
-                    xr,
-                    li,
-                    lf,
-                    link_flex_loc[li].as_ref(),
-                    &children_of,
-                    (global_stiffening, global_kinematics),
-                    sink,
-                    &xr.links[li].inertia,
-                );
-            }
-        }
-        return (None, gravity);
-    }
-
-    // Bodies: depth-first from the root, parent-first, fixed joints merged.
-    let root = roots[0];
+/// The bodies, depth-first from the root, parent-first, fixed joints merged into their parent
+/// (except on a flexible link, whose fixed children ride on the deflected beam); and for every
+/// merged link the fixed joint it was merged through.
+fn collect_bodies(
+    xr: &XRobot,
+    names: &Names<'_>,
+    tree: &Tree,
+    flex: &Flex,
+) -> (Vec<BodyAcc>, Vec<Option<usize>>) {
+    let root = tree.roots[0];
     let mut bodies: Vec<BodyAcc> = Vec::new();
-    let mut link_body: Vec<Option<(usize, Isometry3<f64>)>> = vec![None; xr.links.len()];
     let mut merged_via: Vec<Option<usize>> = vec![None; xr.links.len()];
     bodies.push(BodyAcc {
         link: root,
@@ -523,7 +632,7 @@ fn build(
                 parent,
                 origin,
             } => {
-                let link = child_link(joint);
+                let link = names.child_link(xr, joint);
                 bodies.push(BodyAcc {
                     link,
                     parent,
@@ -544,14 +653,13 @@ fn build(
             b.inertia.combined(&li)
         };
         b.links.push((xr.links[link].name.clone(), pose));
-        link_body[link] = Some((body, pose));
         // A fixed child of a flexible link stays a body of its own (it rides on the deflected
         // beam); fixed children of rigid links are merged.
         let flexible_parent =
-            body != 0 && bodies[body].links.len() == 1 && link_flex[link].has_beam_data();
-        for &j in children_of[link].iter().rev() {
+            body != 0 && bodies[body].links.len() == 1 && flex.link[link].has_beam_data();
+        for &j in tree.children_of[link].iter().rev() {
             let origin = pose * xr.joints[j].origin;
-            let c = child_link(j);
+            let c = names.child_link(xr, j);
             if xr.joints[j].kind == Some(XKind::Fixed) && !flexible_parent {
                 merged_via[c] = Some(j);
                 visits.push(Visit::Link {
@@ -569,16 +677,42 @@ fn build(
         }
     }
 
+    (bodies, merged_via)
+}
+
+/// What the phases before the bodies found.
+struct Parts<'p, 'a> {
+    names: &'p Names<'a>,
+    tree: &'p Tree,
+    flex: &'p Flex,
+    reduction: &'p HashMap<usize, f64>,
+}
+
+/// The model from the collected bodies: beams, joints and drives, through [`ModelBuilder`]; its
+/// errors are pointed at the element they name.
+fn assemble_model(
+    xr: &XRobot,
+    parts: &Parts<'_, '_>,
+    bodies: &[BodyAcc],
+    merged_via: &[Option<usize>],
+    sink: &mut Sink,
+) -> Option<crate::model::Model> {
+    let Parts {
+        names,
+        tree,
+        flex,
+        reduction,
+    } = *parts;
     let mut builder = ModelBuilder::new(&xr.name);
-    if let Some(g) = gravity {
+    if let Some(g) = flex.gravity {
         builder.gravity(g);
     }
     let mut ok = true;
     for (bi, b) in bodies.iter().enumerate() {
-        let lf = &link_flex[b.link];
+        let lf = &flex.link[b.link];
         let mut beam = None;
         if lf.has_beam_data() {
-            let where_ = link_flex_loc[b.link]
+            let where_ = flex.link_loc[b.link]
                 .clone()
                 .unwrap_or_else(|| xr.links[b.link].loc.clone());
             if bi == 0 {
@@ -595,9 +729,9 @@ fn build(
                     xr,
                     b.link,
                     lf,
-                    link_flex_loc[b.link].as_ref(),
-                    &children_of,
-                    (global_stiffening, global_kinematics),
+                    flex.link_loc[b.link].as_ref(),
+                    &tree.children_of,
+                    (flex.stiffening, flex.kinematics),
                     sink,
                     &xr.links[b.link].inertia,
                 );
@@ -605,12 +739,12 @@ fn build(
             }
         }
         for (name, _) in b.links.iter().skip(1) {
-            let l = link_ix[name.as_str()];
-            if link_flex[l].has_beam_data() {
+            let l = names.link[name.as_str()];
+            if flex.link[l].has_beam_data() {
                 let j = merged_via[l]
                     .map(|j| xr.joints[j].name.as_str())
                     .unwrap_or("");
-                let where_ = link_flex_loc[l]
+                let where_ = flex.link_loc[l]
                     .clone()
                     .unwrap_or_else(|| xr.links[l].loc.clone());
                 sink.error(
@@ -631,7 +765,7 @@ fn build(
         let Some(joint) = make_joint(
             &xr.joints[ji],
             b.origin,
-            &joint_flex[ji],
+            &flex.joint[ji],
             reduction.get(&ji).copied(),
         ) else {
             ok = false;
@@ -643,10 +777,10 @@ fn build(
         builder.add_body(spec);
     }
     if !ok || sink.has_errors() {
-        return (None, gravity);
+        return None;
     }
     match builder.build() {
-        Ok(m) => (Some(m), gravity),
+        Ok(m) => Some(m),
         Err(e) => {
             // Point at the element the model builder names (a link's flexibility entry first:
             // that is where beam data usually needs fixing).
@@ -654,13 +788,13 @@ fn build(
             let (element, message) = text.split_once(": ").unwrap_or(("", text.as_str()));
             let name = element.split('"').nth(1).unwrap_or("");
             let loc = if element.starts_with("link ") {
-                link_ix.get(name).map(|&l| {
-                    link_flex_loc[l]
+                names.link.get(name).map(|&l| {
+                    flex.link_loc[l]
                         .clone()
                         .unwrap_or_else(|| xr.links[l].loc.clone())
                 })
             } else if element.starts_with("joint ") {
-                joint_ix.get(name).map(|&j| xr.joints[j].loc.clone())
+                names.joint.get(name).map(|&j| xr.joints[j].loc.clone())
             } else {
                 None
             };
@@ -673,7 +807,7 @@ fn build(
                 }
                 None => sink.error(&xr.loc, format!("the model cannot be built: {text}")),
             }
-            (None, gravity)
+            None
         }
     }
 }
