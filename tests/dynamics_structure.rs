@@ -139,3 +139,33 @@ fn composite_mass_matrix_equals_column_by_column_recursive_passes() {
         }
     }
 }
+
+/// A workspace built for one model, handed to another (same or different size), is an error
+/// that says so, not a panic inside the linear algebra.
+#[test]
+fn data_of_another_model_is_an_error() {
+    let a = common::paper(2, false);
+    let b = common::paper(1, false);
+    let mut data_b = flexkane::kane::Data::new(&b);
+    let n = a.dof();
+    let z = nalgebra::DVector::zeros(n);
+    let e = flexkane::kane::forward_dynamics(&a, &mut data_b, &z, &z, &z).unwrap_err();
+    assert!(
+        matches!(e, flexkane::kane::DynamicsError::DataMismatch { .. }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("Data::new"), "{e}");
+    let e = flexkane::kane::inverse_dynamics(&a, &mut data_b, &z, &z, &z).unwrap_err();
+    assert!(matches!(
+        e,
+        flexkane::kane::DynamicsError::DataMismatch { .. }
+    ));
+    let e = flexkane::control::gravity(&a, &mut data_b, &z).unwrap_err();
+    assert!(matches!(
+        e,
+        flexkane::kane::DynamicsError::DataMismatch { .. }
+    ));
+    let mut data_a = flexkane::kane::Data::new(&a);
+    assert!(data_a.fits(&a) && !data_b.fits(&a));
+    assert!(flexkane::kane::forward_dynamics(&a, &mut data_a, &z, &z, &z).is_ok());
+}

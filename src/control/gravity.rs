@@ -13,21 +13,28 @@ use crate::model::Model;
 /// geometric stiffening on, it includes the stiffness of the axial gravity load. Written into
 /// `data.bias`; no heap allocation.
 ///
-/// Errors: `q` or `data` made for another model ([`DynamicsError::Dimension`]).
+/// Errors: `q` of the wrong length ([`DynamicsError::Dimension`]) or `data` made for another
+/// model ([`DynamicsError::DataMismatch`]).
 pub fn gravity<'a>(
     model: &Model,
     data: &'a mut Data,
     q: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, DynamicsError> {
-    let n = model.dof();
-    for (what, got) in [("q", q.len()), ("data", data.accel.len())] {
-        if got != n {
-            return Err(DynamicsError::Dimension {
-                what,
-                got,
-                expected: n,
-            });
-        }
+    if !data.fits(model) {
+        return Err(DynamicsError::DataMismatch {
+            model: model.name.clone(),
+            model_bodies: model.bodies.len(),
+            model_dof: model.dof(),
+            data_bodies: data.bodies.len(),
+            data_dof: data.mass.nrows(),
+        });
+    }
+    if q.len() != model.dof() {
+        return Err(DynamicsError::Dimension {
+            what: "q",
+            got: q.len(),
+            expected: model.dof(),
+        });
     }
     // Zero speeds, borrowed from the workspace (the bias pass does not use `accel`).
     let mut v = std::mem::take(&mut data.accel);

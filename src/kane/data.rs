@@ -205,6 +205,20 @@ impl Data {
         }
     }
 
+    /// True when this workspace was built for a model with `model`'s structure (bodies,
+    /// coordinates, modes per body): the algorithms that return a `Result` check it and
+    /// return [`crate::kane::DynamicsError::DataMismatch`] otherwise; the others
+    /// ([`crate::kane::mass_matrix`], [`crate::kane::bias_forces`], [`crate::kane::energy`],
+    /// [`crate::kane::forward_kinematics`]) expect it.
+    pub fn fits(&self, model: &Model) -> bool {
+        self.bodies.len() == model.bodies.len()
+            && self.mass.nrows() == model.dof()
+            && self.flex.iter().zip(&model.bodies).all(|(f, b)| {
+                f.as_ref().map_or(0, |f| f.et.len())
+                    == b.modes.as_ref().map_or(0, |_| b.mode_coords.1)
+            })
+    }
+
     /// World pose of body `i`'s frame after the last kinematics pass.
     pub fn pose_world(&self, i: usize) -> Isometry3<f64> {
         let b = &self.bodies[i];

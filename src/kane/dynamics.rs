@@ -37,6 +37,24 @@ pub enum DynamicsError {
         /// The offending pivot.
         pivot: f64,
     },
+    /// The [`Data`] was built for another model (its bodies, coordinates or modes differ).
+    #[error(
+        "the Data was built for another model (it has {data_bodies} bodies and {data_dof} \
+         coordinates, model \"{model}\" has {model_bodies} and {model_dof}, or their modes \
+         differ): build it with Data::new(&model)"
+    )]
+    DataMismatch {
+        /// The model's name.
+        model: String,
+        /// Bodies and coordinates of the model.
+        model_bodies: usize,
+        /// Coordinates of the model.
+        model_dof: usize,
+        /// Bodies the Data was built for.
+        data_bodies: usize,
+        /// Coordinates the Data was built for.
+        data_dof: usize,
+    },
     /// An input vector has the wrong length.
     #[error("{what} has length {got}, the model has {expected} coordinates")]
     Dimension {
@@ -47,6 +65,28 @@ pub enum DynamicsError {
         /// Length expected.
         expected: usize,
     },
+}
+
+/// The checks of every entry point that returns a `Result`: `data` fits `model` and each input
+/// vector has the model's length.
+fn check_all(
+    model: &Model,
+    data: &Data,
+    inputs: [(&'static str, &DVector<f64>); 3],
+) -> Result<(), DynamicsError> {
+    if !data.fits(model) {
+        return Err(DynamicsError::DataMismatch {
+            model: model.name.clone(),
+            model_bodies: model.bodies.len(),
+            model_dof: model.dof(),
+            data_bodies: data.bodies.len(),
+            data_dof: data.mass.nrows(),
+        });
+    }
+    for (what, x) in inputs {
+        check(model, what, x)?;
+    }
+    Ok(())
 }
 
 fn check(model: &Model, what: &'static str, x: &DVector<f64>) -> Result<(), DynamicsError> {
@@ -228,9 +268,7 @@ pub fn forward_dynamics<'a>(
     v: &DVector<f64>,
     tau: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, DynamicsError> {
-    check(model, "q", q)?;
-    check(model, "v", v)?;
-    check(model, "tau", tau)?;
+    check_all(model, data, [("q", q), ("v", v), ("tau", tau)])?;
     rnea::positions(model, data, q);
     fill_mass_matrix(model, data);
     compute_force(model, data, q, v, tau);
@@ -261,9 +299,7 @@ pub fn forward_dynamics_prescribed<'a>(
     tau: &DVector<f64>,
     prescribed: &[(usize, f64)],
 ) -> Result<&'a DVector<f64>, DynamicsError> {
-    check(model, "q", q)?;
-    check(model, "v", v)?;
-    check(model, "tau", tau)?;
+    check_all(model, data, [("q", q), ("v", v), ("tau", tau)])?;
     let n = model.dof();
     if let Some(&(bad, _)) = prescribed.iter().find(|(c, _)| *c >= n) {
         return Err(DynamicsError::Dimension {
@@ -331,9 +367,7 @@ pub fn inverse_dynamics<'a>(
     v: &DVector<f64>,
     a: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, DynamicsError> {
-    check(model, "q", q)?;
-    check(model, "v", v)?;
-    check(model, "a", a)?;
+    check_all(model, data, [("q", q), ("v", v), ("a", a)])?;
     rnea::positions(model, data, q);
     compute_bias(model, data, v);
     let zero = std::mem::take(&mut data.zero);
