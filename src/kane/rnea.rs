@@ -158,6 +158,12 @@ pub(crate) struct Pass {
 /// Writes the generalized inertia forces (positive as `M·a + c`, excluding rotors and all
 /// elastic and applied forces) into `data.pass`.
 pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector<f64>, opt: Pass) {
+    outward(model, data, v, a, opt);
+    inward(model, data, v, a, opt);
+}
+
+/// Outward: velocities and accelerations of every body frame (eqs. 10–16, generalized).
+fn outward(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector<f64>, opt: Pass) {
     let nb = model.bodies.len();
     {
         let root = &mut data.bodies[0];
@@ -257,7 +263,11 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
             b.alpha += big_omega.cross(&(s * td)) + s * tdd;
         }
     }
-    // Inward: inertia wrenches and Kane's projection (eqs. 26–34).
+}
+
+/// Inward: inertia wrenches and Kane's projection (eqs. 26–34) into `data.pass`.
+fn inward(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector<f64>, opt: Pass) {
+    let nb = model.bodies.len();
     data.pass.as_mut_slice().fill(0.0);
     for i in (1..nb).rev() {
         let body = &model.bodies[i];
@@ -276,85 +286,13 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
             let e = &data.q.as_slice()[ms..ms + mn];
             let ed = &v.as_slice()[ms..ms + mn];
             let edd = &a.as_slice()[ms..ms + mn];
-            let (gdd, tv) = fs.velocity_terms(modes, e, ed);
-            let mut sd = Vector3::zeros();
-            let mut sdd = -modes.axis * gdd;
-            let mut hdot_sum = 0.0;
-            let mut wdot = Matrix3::zeros();
-            let mut hdd = -tv;
-            let w2 = omega.norm_squared();
-            for k in 0..mn {
-                let (ekd, ekdd) = (ed[k], edd[k]);
-                let et = fs.et[k];
-                sd += et * ekd;
-                sdd += et * ekdd;
-                hdot_sum += fs.trw[k] * ekd;
-                wdot += fs.w[k] * ekd;
-                hdd += fs.hk[k] * ekdd;
-                // Eq. 33, own modal inertia force: ∫ψ_k·a_p dm.
-                let dk = modes.directions[k];
-                let mut y1 = Vector3::zeros();
-                let mut rr = 0.0;
-                for j in 0..mn {
-                    let mjk = modes.mass[(j, k)];
-                    if mjk != 0.0 {
-                        y1 += modes.directions[j] * (mjk * ed[j]);
-                    }
-                    rr += fs.r[(j, k)] * edd[j];
-                }
-                let cor = y1.cross(&dk) + fs.coriolis_extra(modes, k, ed);
-                data.pass[ms + k] +=
-                    et.dot(&acc) + fs.hk[k].dot(&alpha) + omega.dot(&(fs.w[k] * omega))
-                        - w2 * fs.trw[k]
-                        + 2.0 * omega.dot(&cor)
-                        + rr
-                        + fs.quart[k];
-            }
-            let (s, istar) = (fs.s, fs.istar);
-            f = acc * m
-                + alpha.cross(&s)
-                + omega.cross(&omega.cross(&s))
-                + omega.cross(&sd) * 2.0
-                + sdd;
-            t = s.cross(&acc)
-                + istar * alpha
-                + omega.cross(&(istar * omega))
-                + (omega * hdot_sum - wdot * omega) * 2.0
-                + hdd;
+            let pass = &mut data.pass.as_mut_slice()[ms..ms + mn];
+            (f, t) = flexible_inertia(modes, fs, m, (e, ed, edd), (omega, acc, alpha), pass);
             if opt.geometric
                 && !modes.is_second_order()
                 && body.beam.as_ref().is_some_and(|b| b.geometric_stiffening)
             {
-                let x = modes.axis;
-                let o = modes.origin;
-                let a0 = acc + alpha.cross(&o) + omega.cross(&omega.cross(&o));
-                let w_perp2 = omega.norm_squared() - omega.dot(&x).powi(2);
-                let rho = modes.mass_per_length;
-                let ca = -rho * a0.dot(&x);
-                let cw = rho * w_perp2;
-                for k in 0..mn {
-                    let mut g = 0.0;
-                    for j in 0..mn {
-                        let kg = ca * modes.geo_linear[(k, j)] + cw * modes.geo_quadratic[(k, j)];
-                        g += kg * data_q(data, ms + j);
-                    }
-                    data.pass[ms + k] += g;
-                }
-                // Tension carried to the children's attachment points.
-                for &c in &body.children {
-                    let cb = &data.bodies[c];
-                    let fp = cb.rot * cb.force;
-                    let tension = -fp.dot(&x);
-                    if let Some(g) = &data.geo_attach[c] {
-                        for k in 0..mn {
-                            let mut s = 0.0;
-                            for j in 0..mn {
-                                s += g[(k, j)] * data_q(data, ms + j);
-                            }
-                            data.pass[ms + k] += tension * s;
-                        }
-                    }
-                }
+                linear_stiffening(model, data, i, (omega, acc, alpha));
             }
         }
         // Children: their subtree wrenches, and their projection on this body's modes.
@@ -382,6 +320,110 @@ pub(crate) fn pass(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector
             } else {
                 s.dot(&f)
             };
+        }
+    }
+}
+
+/// The inertia force and torque of flexible body (about its origin, body frame) and its own
+/// modal inertia forces (eq. 33, added to `pass`, one per mode), from the sums of the position
+/// pass (`fs`), the modal coordinates, rates and accelerations `(e, ė, ë)` and the body's
+/// `(ω, a, α)` (body frame). Exact for the beam kinematics of [`super::beam`].
+#[allow(clippy::type_complexity)]
+fn flexible_inertia(
+    modes: &BeamModes,
+    fs: &mut beam::FlexState,
+    m: f64,
+    (e, ed, edd): (&[f64], &[f64], &[f64]),
+    (omega, acc, alpha): (Vector3<f64>, Vector3<f64>, Vector3<f64>),
+    pass: &mut [f64],
+) -> (Vector3<f64>, Vector3<f64>) {
+    let mn = e.len();
+    let (gdd, tv) = fs.velocity_terms(modes, e, ed);
+    let mut sd = Vector3::zeros();
+    let mut sdd = -modes.axis * gdd;
+    let mut hdot_sum = 0.0;
+    let mut wdot = Matrix3::zeros();
+    let mut hdd = -tv;
+    let w2 = omega.norm_squared();
+    for k in 0..mn {
+        let (ekd, ekdd) = (ed[k], edd[k]);
+        let et = fs.et[k];
+        sd += et * ekd;
+        sdd += et * ekdd;
+        hdot_sum += fs.trw[k] * ekd;
+        wdot += fs.w[k] * ekd;
+        hdd += fs.hk[k] * ekdd;
+        // Eq. 33, own modal inertia force: ∫ψ_k·a_p dm.
+        let dk = modes.directions[k];
+        let mut y1 = Vector3::zeros();
+        let mut rr = 0.0;
+        for j in 0..mn {
+            let mjk = modes.mass[(j, k)];
+            if mjk != 0.0 {
+                y1 += modes.directions[j] * (mjk * ed[j]);
+            }
+            rr += fs.r[(j, k)] * edd[j];
+        }
+        let cor = y1.cross(&dk) + fs.coriolis_extra(modes, k, ed);
+        pass[k] += et.dot(&acc) + fs.hk[k].dot(&alpha) + omega.dot(&(fs.w[k] * omega))
+            - w2 * fs.trw[k]
+            + 2.0 * omega.dot(&cor)
+            + rr
+            + fs.quart[k];
+    }
+    let (s, istar) = (fs.s, fs.istar);
+    let f =
+        acc * m + alpha.cross(&s) + omega.cross(&omega.cross(&s)) + omega.cross(&sd) * 2.0 + sdd;
+    let t = s.cross(&acc)
+        + istar * alpha
+        + omega.cross(&(istar * omega))
+        + (omega * hdot_sum - wdot * omega) * 2.0
+        + hdd;
+    (f, t)
+}
+
+/// The first-order geometric stiffness add-on of `kinematics: linear` (`geometric_stiffening`):
+/// the axial inertial load of body `i`'s own beam and the tension its children pull with, on
+/// its modal forces in `data.pass` (after the children's wrenches are known).
+fn linear_stiffening(
+    model: &Model,
+    data: &mut Data,
+    i: usize,
+    (omega, acc, alpha): (Vector3<f64>, Vector3<f64>, Vector3<f64>),
+) {
+    let body = &model.bodies[i];
+    let (ms, mn) = body.mode_coords;
+    let Some(modes) = body.modes.as_ref() else {
+        return;
+    };
+    let x = modes.axis;
+    let o = modes.origin;
+    let a0 = acc + alpha.cross(&o) + omega.cross(&omega.cross(&o));
+    let w_perp2 = omega.norm_squared() - omega.dot(&x).powi(2);
+    let rho = modes.mass_per_length;
+    let ca = -rho * a0.dot(&x);
+    let cw = rho * w_perp2;
+    for k in 0..mn {
+        let mut g = 0.0;
+        for j in 0..mn {
+            let kg = ca * modes.geo_linear[(k, j)] + cw * modes.geo_quadratic[(k, j)];
+            g += kg * data_q(data, ms + j);
+        }
+        data.pass[ms + k] += g;
+    }
+    // Tension carried to the children's attachment points.
+    for &c in &body.children {
+        let cb = &data.bodies[c];
+        let fp = cb.rot * cb.force;
+        let tension = -fp.dot(&x);
+        if let Some(g) = &data.geo_attach[c] {
+            for k in 0..mn {
+                let mut s = 0.0;
+                for j in 0..mn {
+                    s += g[(k, j)] * data_q(data, ms + j);
+                }
+                data.pass[ms + k] += tension * s;
+            }
         }
     }
 }
