@@ -739,8 +739,8 @@ impl BeamModes {
     }
 
     /// The twist of the cross-section at `x` of an inextensible beam without torsional strain,
-    /// to second order: `β(x) = ½ eᵀ K(x) e` [rad] about the axis, with
-    /// `K_jk(x) = ½ a·(d_j × d_k) ∫₀ˣ (φ_j′ φ_k″ − φ_j″ φ_k′) dσ` [rad] (symmetric, non-zero only
+    /// to second order: `β(x) = ½ eᵀ K(x) e` \[rad\] about the axis, with
+    /// `K_jk(x) = ½ a·(d_j × d_k) ∫₀ˣ (φ_j′ φ_k″ − φ_j″ φ_k′) dσ` \[rad\] (symmetric, non-zero only
     /// between a y mode and a z mode).
     ///
     /// A cross-section frame carried along the bent neutral axis without twisting (body rate
