@@ -237,8 +237,11 @@ impl Tolerances {
 /// An accepted attempt advances [`t`](Integrator::t) / [`y`](Integrator::y) to the step end;
 /// a rejected one leaves them unchanged.
 ///
+/// `Send`: a [`Driver`] (and a simulation built on it) can move to another thread, e.g. one kept
+/// inside a Python object that integrates with the interpreter lock released.
+///
 /// [`Driver`]: crate::Driver
-pub trait Integrator {
+pub trait Integrator: Send {
     /// Metadata (order, error estimate, needs, ...).
     fn info(&self) -> MethodInfo;
     /// Prepares for a system of dimension `sys.dim()` with tolerances `tol`, starting at

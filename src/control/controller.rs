@@ -168,8 +168,8 @@ pub enum Output {
     ActuatorEfforts,
 }
 
-/// A feedback controller.
-pub trait Controller {
+/// A feedback controller. `Send`, so that a simulator running it can move to another thread.
+pub trait Controller: Send {
     /// Short name (for outputs and errors).
     fn name(&self) -> &str;
     /// Check that `sensing` gives what the controller needs.

@@ -48,8 +48,8 @@ impl RefSample {
     }
 }
 
-/// A desired trajectory.
-pub trait Reference {
+/// A desired trajectory. `Send`, so that a simulator following it can move to another thread.
+pub trait Reference: Send {
     /// Number of components.
     fn dim(&self) -> usize;
     /// Time at which the motion starts \[s\].

@@ -8,8 +8,9 @@ use nalgebra::DVector;
 
 use crate::model::Model;
 
-/// A source of applied generalized forces.
-pub trait TorqueInput {
+/// A source of applied generalized forces. `Send`, so that a system and a simulator driven by it
+/// can move to another thread.
+pub trait TorqueInput: Send {
     /// Write `τ(t, q, v)` into `tau` (already sized to the model's dof; set every entry).
     fn torques(&mut self, t: f64, q: &DVector<f64>, v: &DVector<f64>, tau: &mut DVector<f64>);
 }

@@ -22,4 +22,4 @@ pub use simulator::{
     AdvanceResult, ControlRate, ControlSpec, ControlView, SimSample, Simulator, SimulatorError,
 };
 pub use status::{FailureCause, StopReason};
-pub use system::{Hold, Motion, RobotSystem, SharedInput};
+pub use system::{lock, Hold, ModelRef, Motion, RobotSystem, SharedInput};

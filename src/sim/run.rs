@@ -13,8 +13,9 @@ use flexkane_integrators::{
 use nalgebra::DVector;
 use serde::Serialize;
 
-use super::system::RobotSystem;
+use super::system::{lock, RobotSystem};
 use crate::kane::{self, Data};
+use crate::model::Model;
 
 pub use super::status::StopReason;
 
@@ -131,7 +132,8 @@ fn run_driver(
     sink: &mut dyn FnMut(&SampleView<'_>) -> Flow,
 ) -> RunReport {
     let start = Instant::now();
-    let model = system.model();
+    let shared = system.model_ref();
+    let model: &Model = &shared;
     let n = model.dof();
     let mut y0 = DVector::zeros(2 * n);
     y0.rows_mut(0, n).copy_from(q0);
@@ -161,7 +163,7 @@ fn run_driver(
         driver.run(&mut handle, 0.0, &y0, t_end, &mut opts, &mut |s| {
             q.copy_from(&s.y.rows(0, n));
             v.copy_from(&s.y.rows(n, n));
-            input.borrow_mut().torques(s.t, &q, &v, &mut tau);
+            lock(&input).torques(s.t, &q, &v, &mut tau);
             let e = kane::energy(model, &mut energy_data, &q, &v).total;
             let e_ref = *e0.get_or_insert(e);
             e_dev = e_dev.max((e - e_ref).abs());

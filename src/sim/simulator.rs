@@ -13,6 +13,15 @@
 //! rate limits) — the idealized loop in which a perfect model tracks to the integration
 //! tolerance.
 //!
+//! A control loop run outside the simulator (the Python package's loop around `advance_to`)
+//! hands each new held input over with [`Simulator::set_input`]: the same session goes on, told
+//! of the step as at a control tick, so such a loop takes the very steps of the simulator's own
+//! loop at that rate.
+//!
+//! A simulator borrows its model (`RobotSystem::new(&model)`, a `Simulator<'m>`) or shares it
+//! (`RobotSystem::new(Arc::new(model))`: with owned inputs and controller a `Simulator<'static>`,
+//! which can be kept in a long-lived object); it is `Send`.
+//!
 //! Samples go to a per-sample callback on an exact time grid. A failed step ends the advance
 //! with what was computed (the state reached, statistics) and why ([`StopReason`]: a
 //! controller that fails or returns NaN gives [`StopReason::ControllerFailure`] naming the
@@ -39,9 +48,8 @@
 //! # Ok(()) }
 //! ```
 
-use std::cell::RefCell;
-use std::rc::Rc;
 use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
 
 use flexkane_integrators::{
     Driver, Flow, IntegratorConfig, SettingsError, Stats, Status, SystemHandle,
@@ -52,7 +60,7 @@ use thiserror::Error;
 
 use super::inputs::TorqueInput;
 use super::status::StopReason;
-use super::system::{RobotSystem, SharedInput};
+use super::system::{lock, ModelRef, RobotSystem, SharedInput};
 use crate::control::{
     allocation::QpStatus, controller::Output, AllocationConfig, Allocator, ControlError,
     Controller, JointMap, Measurement, MetricsRecorder, RefSample, Reference, Sensing,
@@ -206,7 +214,7 @@ struct ControlLoop<'m> {
     allocator: Option<Allocator>,
     continuous: bool,
     period: f64,
-    model: &'m Model,
+    model: ModelRef<'m>,
     map: JointMap,
     meas: Measurement,
     tick_ref: RefSample,
@@ -256,7 +264,7 @@ impl<'m> ControlLoop<'m> {
 
     /// Run the controller at (t, q, v) and set the held generalized forces.
     fn tick(&mut self, t: f64, q: &DVector<f64>, v: &DVector<f64>, record: bool) {
-        self.meas.update(self.model, &self.map, t, q, v);
+        self.meas.update(&self.model, &self.map, t, q, v);
         self.reference.sample(t, &mut self.tick_ref);
         if let Err(e) = self.controller.compute(
             t,
@@ -350,11 +358,11 @@ impl ControlLoop<'_> {
 
 /// The torque input of a controlled system: the held forces, or the controller itself in
 /// continuous mode.
-struct ControlInput<'m>(Rc<RefCell<ControlLoop<'m>>>);
+struct ControlInput<'m>(Arc<Mutex<ControlLoop<'m>>>);
 
 impl TorqueInput for ControlInput<'_> {
     fn torques(&mut self, t: f64, q: &DVector<f64>, v: &DVector<f64>, tau: &mut DVector<f64>) {
-        let mut l = self.0.borrow_mut();
+        let mut l = lock(&self.0);
         if l.continuous {
             l.tick(t, q, v, false);
         }
@@ -371,7 +379,7 @@ impl TorqueInput for ControlInput<'_> {
 
 /// A simulation: model, system, driver, state and optional control loop.
 pub struct Simulator<'m> {
-    model: &'m Model,
+    model: ModelRef<'m>,
     system: RobotSystem<'m>,
     driver: Driver,
     t: f64,
@@ -379,7 +387,7 @@ pub struct Simulator<'m> {
     q: DVector<f64>,
     v: DVector<f64>,
     tau: DVector<f64>,
-    control: Option<Rc<RefCell<ControlLoop<'m>>>>,
+    control: Option<Arc<Mutex<ControlLoop<'m>>>>,
     t_origin: f64,
     sample_dt: Option<f64>,
     next_sample: u64,
@@ -390,9 +398,18 @@ pub struct Simulator<'m> {
     output_times: Vec<f64>,
     /// Start the driver again at the next advance (after an interruption by the sink).
     restart: bool,
+    /// The input was replaced ([`Simulator::set_input`]): tell the driver at the next advance.
+    input_stepped: bool,
     /// The state of the sample at which the sink stopped the last advance.
     y_stop: DVector<f64>,
 }
+
+/// A simulator can move to another thread (with `'static` parts: a shared model, owned inputs
+/// and controller), e.g. to integrate inside a Python object with the interpreter lock released.
+const _: fn() = || {
+    fn send<T: Send>() {}
+    send::<Simulator<'static>>();
+};
 
 impl<'m> Simulator<'m> {
     /// A simulator without controller (the system's own input drives it), starting at t = 0
@@ -403,7 +420,7 @@ impl<'m> Simulator<'m> {
         q0: &DVector<f64>,
         v0: &DVector<f64>,
     ) -> Result<Self, SimulatorError> {
-        let model = system.model();
+        let model = system.model_ref();
         let n = model.dof();
         for (what, x) in [("q0", q0), ("v0", v0)] {
             if x.len() != n {
@@ -447,6 +464,7 @@ impl<'m> Simulator<'m> {
             stats: Stats::default(),
             output_times: Vec::new(),
             restart: false,
+            input_stepped: false,
             y_stop: DVector::zeros(2 * n),
         })
     }
@@ -459,7 +477,8 @@ impl<'m> Simulator<'m> {
         v0: &DVector<f64>,
         spec: ControlSpec<'m>,
     ) -> Result<Self, SimulatorError> {
-        let model = system.model();
+        let shared = system.model_ref();
+        let model: &Model = &shared;
         let map = JointMap::new(model);
         let nj = map.len();
         if spec.reference.dim() != nj {
@@ -525,7 +544,7 @@ impl<'m> Simulator<'m> {
             allocator,
             continuous,
             period,
-            model,
+            model: shared.clone(),
             tick_ref: RefSample::zeros(nj),
             sample_ref: RefSample::zeros(nj),
             desired: DVector::zeros(nj.max(n_act)),
@@ -546,8 +565,8 @@ impl<'m> Simulator<'m> {
             scratch: DVector::zeros(n_act),
             map,
         };
-        let rc = Rc::new(RefCell::new(lp));
-        let system = system.with_input(Box::new(ControlInput(Rc::clone(&rc))));
+        let rc = Arc::new(Mutex::new(lp));
+        let system = system.with_input(Box::new(ControlInput(Arc::clone(&rc))));
         let mut sim = Simulator::new(system, config, q0, v0)?;
         sim.control = Some(rc);
         Ok(sim)
@@ -572,8 +591,21 @@ impl<'m> Simulator<'m> {
     }
 
     /// The model.
-    pub fn model(&self) -> &'m Model {
-        self.model
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// Replace the torque input from the current time on (a held input that steps, e.g. the
+    /// torques of a control loop run outside the simulator): the system's input, or with a
+    /// control loop the disturbance added to the controller's forces. The integrator session goes
+    /// on (step size, Jacobian, factorization kept); the next advance tells it that its
+    /// right-hand side stepped ([`Driver::input_changed`]), as at a control tick.
+    pub fn set_input(&mut self, input: Box<dyn TorqueInput + 'm>) {
+        match &self.control {
+            Some(c) => lock(c).disturbance = Some((input, DVector::zeros(self.model.dof()))),
+            None => self.system.set_input(input),
+        }
+        self.input_stepped = true;
     }
 
     /// The system (e.g. to inspect the last evaluation).
@@ -598,12 +630,12 @@ impl<'m> Simulator<'m> {
 
     /// Tracking metrics so far (with a control loop).
     pub fn metrics(&self) -> Option<TrackingMetrics> {
-        self.control.as_ref().map(|c| c.borrow().metrics.finish())
+        self.control.as_ref().map(|c| lock(c).metrics.finish())
     }
 
     /// The first controller error, if any.
     pub fn controller_error(&self) -> Option<ControlError> {
-        self.control.as_ref().and_then(|c| c.borrow().error.clone())
+        self.control.as_ref().and_then(|c| lock(c).error.clone())
     }
 
     /// Advance to `t_end` without a sample callback.
@@ -615,8 +647,9 @@ impl<'m> Simulator<'m> {
     ///
     /// One integrator session runs across every call and every control tick: the step size,
     /// the error history, the Jacobian and the factorization carry over, and the method is only
-    /// told, at each tick, that its held input stepped ([`Driver::input_changed`]). Steps end
-    /// exactly on the ticks (the input is discontinuous there). The driver starts again from the
+    /// told, at each tick and after [`Simulator::set_input`], that its held input stepped
+    /// ([`Driver::input_changed`]). Steps end exactly on the ticks and on `t_end` (the input may
+    /// be discontinuous there). The driver starts again from the
     /// current state only at the first advance, after a failure, and after an interruption by the
     /// sink (the state is then the one of the sample that stopped it).
     pub fn advance_to_with(
@@ -631,7 +664,7 @@ impl<'m> Simulator<'m> {
         let control = self.control.clone();
         let names = &self.model.coordinates.names;
         let mut ctx = SampleContext {
-            model: self.model,
+            model: &self.model,
             input: &input,
             control: control.as_ref(),
             q: &mut self.q,
@@ -659,7 +692,7 @@ impl<'m> Simulator<'m> {
             let mut seg_end = t_end;
             let mut ticked = false;
             if let Some(c) = control.as_ref() {
-                let mut l = c.borrow_mut();
+                let mut l = lock(c);
                 if !l.continuous {
                     let p = l.period;
                     let tk = self.t_origin + self.next_tick as f64 * p;
@@ -685,11 +718,12 @@ impl<'m> Simulator<'m> {
             let restart = self.restart || !driver.is_started();
             let begun = if restart {
                 driver.start(&mut handle, *t, y)
-            } else if ticked {
+            } else if ticked || self.input_stepped {
                 driver.input_changed(&mut handle)
             } else {
                 Ok(())
             };
+            self.input_stepped = false;
             if let Err(e) = begun {
                 break fail_status(&e, control.as_ref(), names);
             }
@@ -746,7 +780,7 @@ impl<'m> Simulator<'m> {
                 Err(e) => break fail_status(&e, control.as_ref(), names),
             }
             if let Some(c) = control.as_ref() {
-                let l = c.borrow();
+                let l = lock(c);
                 if let Some(e) = &l.error {
                     break l.failure(e);
                 }
@@ -774,11 +808,11 @@ impl<'m> Simulator<'m> {
 /// controller failed first (its NaN reached the dynamics in continuous mode), else the error's.
 fn fail_status(
     e: &flexkane_integrators::IntegratorError,
-    control: Option<&Rc<RefCell<ControlLoop<'_>>>>,
+    control: Option<&Arc<Mutex<ControlLoop<'_>>>>,
     names: &[String],
 ) -> StopReason {
     if let Some(c) = control {
-        let l = c.borrow();
+        let l = lock(c);
         if let Some(ce) = &l.error {
             return l.failure(ce);
         }
@@ -788,9 +822,9 @@ fn fail_status(
 
 /// What delivering a sample needs: the buffers and the sample grid of a [`Simulator`].
 struct SampleContext<'a, 'm> {
-    model: &'m Model,
+    model: &'a Model,
     input: &'a SharedInput<'m>,
-    control: Option<&'a Rc<RefCell<ControlLoop<'m>>>>,
+    control: Option<&'a Arc<Mutex<ControlLoop<'m>>>>,
     q: &'a mut DVector<f64>,
     v: &'a mut DVector<f64>,
     tau: &'a mut DVector<f64>,
@@ -825,10 +859,10 @@ impl SampleContext<'_, '_> {
         *self.samples += 1;
         self.q.copy_from(&y.rows(0, n));
         self.v.copy_from(&y.rows(n, n));
-        self.input.borrow_mut().torques(t, self.q, self.v, self.tau);
+        lock(self.input).torques(t, self.q, self.v, self.tau);
         let flow = match self.control {
             Some(c) => {
-                let mut l = c.borrow_mut();
+                let mut l = lock(c);
                 let l = &mut *l;
                 l.reference.sample(t, &mut l.sample_ref);
                 l.metrics
@@ -862,5 +896,161 @@ impl SampleContext<'_, '_> {
             self.y_stop.copy_from(y);
         }
         flow
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+    use std::sync::Arc;
+
+    use flexkane_integrators::{IntegratorConfig, Method};
+    use nalgebra::DVector;
+
+    use super::*;
+    use crate::control::Quintic;
+    use crate::io::{load_robot, LoadOptions};
+    use crate::sim::ConstantTorque;
+
+    fn paper() -> Model {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/paper");
+        let opts = LoadOptions {
+            flexibility: Some(dir.join("paper_flex.yaml")),
+            ..Default::default()
+        };
+        load_robot(&dir.join("paper.urdf"), &opts).unwrap().model
+    }
+
+    /// A PD law on the actuated coordinates, from the full state.
+    struct Pd {
+        actuated: Vec<usize>,
+    }
+
+    impl Pd {
+        fn law(&self, q: &DVector<f64>, v: &DVector<f64>, out: &mut DVector<f64>) {
+            let target = [0.3, -0.2, 0.1];
+            for (j, &c) in self.actuated.iter().enumerate() {
+                out[j] = 4e5 * (target[j] - q[c]) - 6e4 * v[c];
+            }
+        }
+    }
+
+    impl Controller for Pd {
+        fn name(&self) -> &str {
+            "pd"
+        }
+        fn compute(
+            &mut self,
+            _t: f64,
+            _reference: &dyn Reference,
+            _sample: &RefSample,
+            m: &Measurement,
+            out: &mut DVector<f64>,
+        ) -> Result<(), ControlError> {
+            self.law(&m.q, &m.v, out);
+            Ok(())
+        }
+    }
+
+    /// Replacing the input between advances is a control tick of the same session: a loop
+    /// outside the simulator (`set_input`, then `advance_to` the next tick) takes the very steps
+    /// of the simulator's own control loop at that rate, bit for bit, and keeps its Jacobian
+    /// across the ticks.
+    #[test]
+    fn set_input_between_advances_is_a_control_tick_of_one_session() {
+        let model = paper();
+        let map = JointMap::new(&model);
+        let (n, nj) = (model.dof(), map.len());
+        let pd = Pd {
+            actuated: map.actuated.clone(),
+        };
+        let config = IntegratorConfig::new(Method::Radau5);
+        let zero = DVector::zeros(n);
+        let reference = Quintic::new(DVector::zeros(nj), DVector::zeros(nj), 0.0, 1.0).unwrap();
+        let spec = ControlSpec::new(
+            Box::new(Pd {
+                actuated: map.actuated.clone(),
+            }),
+            Box::new(reference),
+            Sensing::Full,
+            ControlRate::Period(1e-3),
+        );
+        let mut inside =
+            Simulator::with_control(RobotSystem::new(&model), &config, &zero, &zero, spec).unwrap();
+        let ticks = 200;
+        let r_inside = inside.advance_to(ticks as f64 * 1e-3);
+        assert_eq!(r_inside.status, StopReason::Completed);
+        assert_eq!(r_inside.ticks, ticks);
+
+        let mut outside = Simulator::new(RobotSystem::new(&model), &config, &zero, &zero).unwrap();
+        let (mut per_joint, mut tau) = (DVector::zeros(nj), DVector::zeros(n));
+        for k in 0..ticks {
+            let y = outside.state().clone();
+            pd.law(
+                &y.rows(0, n).into_owned(),
+                &y.rows(n, n).into_owned(),
+                &mut per_joint,
+            );
+            tau.fill(0.0);
+            for (j, &c) in map.actuated.iter().enumerate() {
+                tau[c] += per_joint[j];
+            }
+            outside.set_input(Box::new(ConstantTorque(tau.clone())));
+            let r = outside.advance_to((k + 1) as f64 * 1e-3);
+            assert_eq!(r.status, StopReason::Completed);
+        }
+        assert_eq!(outside.state(), inside.state());
+        let (a, b) = (outside.stats(), inside.stats());
+        assert_eq!(
+            (
+                a.accepted_steps,
+                a.rejected_steps,
+                a.jacobian_evals,
+                a.factorizations
+            ),
+            (
+                b.accepted_steps,
+                b.rejected_steps,
+                b.jacobian_evals,
+                b.factorizations
+            )
+        );
+        assert!(a.jacobian_evals * 4 < ticks as u64, "{a:?}");
+    }
+
+    /// A simulator on a shared model is `'static` and `Send`: it runs on another thread. Advances
+    /// under an unchanged input go on in one session: about the work of one advance, and its
+    /// numbers to the integration tolerance (every advance ends a step on its end time).
+    #[test]
+    fn a_simulator_on_a_shared_model_runs_on_another_thread() {
+        let model = Arc::new(paper());
+        let n = model.dof();
+        let mut q0 = DVector::zeros(n);
+        q0[model.coordinates.index("joint2").unwrap()] = -0.3;
+        let config = IntegratorConfig::new(Method::Radau5);
+        let system = RobotSystem::new(Arc::clone(&model));
+        let mut sim = Simulator::new(system, &config, &q0, &DVector::zeros(n)).unwrap();
+        let whole = std::thread::spawn(move || {
+            for k in 1..=100 {
+                assert_eq!(
+                    sim.advance_to(k as f64 * 1e-3).status,
+                    StopReason::Completed
+                );
+            }
+            (sim.state().clone(), sim.stats().jacobian_evals)
+        });
+        let (y, jacobians) = whole.join().unwrap();
+        let mut once =
+            Simulator::new(RobotSystem::new(&*model), &config, &q0, &DVector::zeros(n)).unwrap();
+        once.advance_to(0.1);
+        // The fall from rest refreshes the Jacobian at nearly every step (226 for 247 steps in
+        // one advance); the 100 advances take about as many, not one more per call.
+        assert!(
+            jacobians <= once.stats().jacobian_evals * 6 / 5,
+            "{jacobians}"
+        );
+        // Two step sequences (the advances end steps on every millisecond), one tolerance:
+        // 4.6e-7 of the largest component.
+        assert!((&y - once.state()).amax() < 1e-5 * once.state().amax());
     }
 }

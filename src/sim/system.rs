@@ -9,9 +9,13 @@
 //! and modal bending stiffness, `C` = spring-parallel joint dampers, URDF joint damping and modal
 //! damping. They are constant; the configuration-dependent rest of `−∂f/∂q` (gravity, velocity
 //! terms) is left out, which Newton iterations tolerate (simplified Newton).
+//!
+//! A system borrows its model for the time of a run (`RobotSystem::new(&model)`), or shares it
+//! (`RobotSystem::new(Arc::new(model))`, a `RobotSystem<'static>`) when it has to outlive the
+//! caller's borrow; both are a [`ModelRef`]. Systems and their inputs are `Send`.
 
-use std::cell::RefCell;
-use std::rc::Rc;
+use std::ops::Deref;
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use flexkane_integrators::{SecondOrderSystem, SystemError};
 use nalgebra::{DMatrix, DVector};
@@ -32,12 +36,52 @@ pub enum Hold {
 }
 
 /// A torque input shared between the system and the sample sink (evaluated at sample times for
-/// the outputs, between integrator calls; never borrowed twice at once).
-pub type SharedInput<'m> = Rc<RefCell<Box<dyn TorqueInput + 'm>>>;
+/// the outputs, between integrator calls; never locked twice at once). Lock it with [`lock`].
+pub type SharedInput<'m> = Arc<Mutex<Box<dyn TorqueInput + 'm>>>;
+
+/// Locks a mutex of the simulation (a [`SharedInput`], a control loop). A panic in an earlier
+/// holder does not make it unusable: the data are plain buffers, rewritten at every evaluation.
+pub fn lock<T: ?Sized>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// The model a [`RobotSystem`] or a [`Simulator`](super::Simulator) runs: borrowed
+/// (`&'m Model`, the usual case) or shared (`Arc<Model>`: a system or simulator that owns what
+/// it runs, `'static`, e.g. one kept across calls inside a Python object). Dereferences to the
+/// [`Model`]; cloning it copies the reference or the `Arc`, never the model.
+#[derive(Clone, Debug)]
+pub enum ModelRef<'m> {
+    /// Borrowed for `'m`.
+    Borrowed(&'m Model),
+    /// Shared ownership.
+    Shared(Arc<Model>),
+}
+
+impl Deref for ModelRef<'_> {
+    type Target = Model;
+    fn deref(&self) -> &Model {
+        match self {
+            ModelRef::Borrowed(m) => m,
+            ModelRef::Shared(m) => m,
+        }
+    }
+}
+
+impl<'m> From<&'m Model> for ModelRef<'m> {
+    fn from(m: &'m Model) -> Self {
+        ModelRef::Borrowed(m)
+    }
+}
+
+impl From<Arc<Model>> for ModelRef<'static> {
+    fn from(m: Arc<Model>) -> Self {
+        ModelRef::Shared(m)
+    }
+}
 
 /// The robot model plus its workspace, inputs and held coordinates.
 pub struct RobotSystem<'m> {
-    model: &'m Model,
+    model: ModelRef<'m>,
     data: Data,
     tau: DVector<f64>,
     input: SharedInput<'m>,
@@ -48,15 +92,17 @@ pub struct RobotSystem<'m> {
 }
 
 impl<'m> RobotSystem<'m> {
-    /// A system with zero torque and nothing held.
-    pub fn new(model: &'m Model) -> Self {
+    /// A system with zero torque and nothing held, on a borrowed (`&model`) or shared
+    /// (`Arc<Model>`) model.
+    pub fn new(model: impl Into<ModelRef<'m>>) -> Self {
+        let model = model.into();
         let n = model.dof();
-        let (stiffness, damping) = linear_tangents(model);
+        let (stiffness, damping) = linear_tangents(&model);
         RobotSystem {
+            data: Data::new(&model),
             model,
-            data: Data::new(model),
             tau: DVector::zeros(n),
-            input: Rc::new(RefCell::new(Box::new(ZeroTorque))),
+            input: Arc::new(Mutex::new(Box::new(ZeroTorque))),
             held: Vec::new(),
             held_accel: Vec::with_capacity(n),
             stiffness,
@@ -66,13 +112,21 @@ impl<'m> RobotSystem<'m> {
 
     /// Set the torque input.
     pub fn with_input(mut self, input: Box<dyn TorqueInput + 'm>) -> Self {
-        self.input = Rc::new(RefCell::new(input));
+        self.input = Arc::new(Mutex::new(input));
         self
+    }
+
+    /// Replace the torque input in place: the handles given out by [`RobotSystem::input`] see
+    /// the new one. (An integrator running on the system has to be told that its right-hand side
+    /// stepped: `Driver::input_changed`, which [`Simulator::set_input`](super::Simulator::set_input)
+    /// does.)
+    pub fn set_input(&mut self, input: Box<dyn TorqueInput + 'm>) {
+        *lock(&self.input) = input;
     }
 
     /// The torque input, shared (for evaluating it at output samples).
     pub fn input(&self) -> SharedInput<'m> {
-        Rc::clone(&self.input)
+        Arc::clone(&self.input)
     }
 
     /// Hold a coordinate (by index).
@@ -84,10 +138,11 @@ impl<'m> RobotSystem<'m> {
     /// Lock every motor: the motor coordinates of flexible joints and the joint coordinates of
     /// rigid joints (the robot held by its brakes).
     pub fn lock_motors(&mut self) {
-        for (i, k) in self.model.coordinates.kinds.iter().enumerate() {
+        let model = self.model.clone();
+        for (i, k) in model.coordinates.kinds.iter().enumerate() {
             let held = match *k {
                 CoordKind::Motor { .. } => true,
-                CoordKind::Joint { body } => self.model.bodies[body].motor_coord.is_none(),
+                CoordKind::Joint { body } => model.bodies[body].motor_coord.is_none(),
                 CoordKind::Mode { .. } => false,
             };
             if held {
@@ -97,8 +152,14 @@ impl<'m> RobotSystem<'m> {
     }
 
     /// The model.
-    pub fn model(&self) -> &'m Model {
-        self.model
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The model as the system holds it (a copy of the reference or of the `Arc`), for code that
+    /// keeps it while the system is borrowed mutably.
+    pub fn model_ref(&self) -> ModelRef<'m> {
+        self.model.clone()
     }
 
     /// The dynamics workspace (last evaluation's results).
@@ -113,7 +174,7 @@ impl<'m> RobotSystem<'m> {
 
     /// Evaluate the input at (t, q, v) into the internal τ buffer and return it.
     pub fn torques(&mut self, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> &DVector<f64> {
-        self.input.borrow_mut().torques(t, q, v, &mut self.tau);
+        lock(&self.input).torques(t, q, v, &mut self.tau);
         &self.tau
     }
 
@@ -199,13 +260,13 @@ impl SecondOrderSystem for RobotSystem<'_> {
     ) -> Result<(), SystemError> {
         self.finite("position", q)?;
         self.finite("speed", v)?;
-        self.input.borrow_mut().torques(t, q, v, &mut self.tau);
+        lock(&self.input).torques(t, q, v, &mut self.tau);
         self.update_held(t);
         let r = if self.held.is_empty() {
-            kane::forward_dynamics(self.model, &mut self.data, q, v, &self.tau)
+            kane::forward_dynamics(&self.model, &mut self.data, q, v, &self.tau)
         } else {
             kane::forward_dynamics_prescribed(
-                self.model,
+                &self.model,
                 &mut self.data,
                 q,
                 v,
@@ -230,7 +291,7 @@ impl SecondOrderSystem for RobotSystem<'_> {
         m: &mut DMatrix<f64>,
     ) -> Result<(), SystemError> {
         self.finite("position", q)?;
-        m.copy_from(kane::mass_matrix(self.model, &mut self.data, q));
+        m.copy_from(kane::mass_matrix(&self.model, &mut self.data, q));
         for (c, _) in &self.held {
             m.row_mut(*c).fill(0.0);
             m.column_mut(*c).fill(0.0);
@@ -248,9 +309,9 @@ impl SecondOrderSystem for RobotSystem<'_> {
     ) -> Result<(), SystemError> {
         self.finite("position", q)?;
         self.finite("speed", v)?;
-        self.input.borrow_mut().torques(t, q, v, &mut self.tau);
+        lock(&self.input).torques(t, q, v, &mut self.tau);
         f.copy_from(kane::generalized_forces(
-            self.model,
+            &self.model,
             &mut self.data,
             q,
             v,
@@ -259,7 +320,7 @@ impl SecondOrderSystem for RobotSystem<'_> {
         if !self.held.is_empty() {
             self.update_held(t);
             // f_f −= M_fp a_p; f_p = a_p.
-            kane::mass_matrix(self.model, &mut self.data, q);
+            kane::mass_matrix(&self.model, &mut self.data, q);
             for &(c, ap) in &self.held_accel {
                 if ap != 0.0 {
                     for i in 0..f.len() {
