@@ -45,6 +45,7 @@ use flexkane_integrators::Flow;
 use nalgebra::{DVector, Vector3};
 
 use super::error::JobError;
+use super::inputs::TorqueInput;
 use super::scenario::Scenario;
 use super::simulator::{ControlRate, ControlSpec, Simulator};
 pub use super::spec::{
@@ -224,6 +225,124 @@ fn allocation(
     Ok(cfg)
 }
 
+/// A tracking scenario made ready to run on a model, everything but its controller: the start,
+/// the reference, the control rate, the allocation QP and the disturbance. [`run_tracking`] adds
+/// the controller of the `controller` block; another runner (the Python package's
+/// `Simulator.track`) adds its own.
+pub struct TrackPlan {
+    /// Start coordinates: at rest in static equilibrium under the model's gravity at the
+    /// `initial` link angles (springs and beams deflected as gravity compensation holds them).
+    pub q0: DVector<f64>,
+    /// Start rates: the `initial` speeds.
+    pub v0: DVector<f64>,
+    /// The start's link angles, one per moving joint ([`JointMap`] order) \[rad\].
+    pub theta0: DVector<f64>,
+    /// The `reference` block (link-side joint angles), if there is one.
+    pub reference: Option<Box<dyn Reference>>,
+    /// The `controller` block's rate: `None` without the block, [`ControlRate::Continuous`]
+    /// when the block gives no rate.
+    pub rate: Option<ControlRate>,
+    /// The `allocation` QP, if there is one.
+    pub allocation: Option<AllocationConfig>,
+    /// The `inputs` torques and series, added to the controller's forces (none when absent).
+    pub disturbance: Option<Box<dyn TorqueInput>>,
+}
+
+impl TrackPlan {
+    /// Prepare `s` on `model` (the scenario's robot, its `gravity` already applied).
+    pub fn new(s: &Scenario, model: &Model) -> Result<Self, JobError> {
+        let named = NamedState {
+            q: s.initial.q.clone(),
+            v: s.initial.v.clone(),
+        };
+        let (q_given, v0) = named
+            .to_vectors(model, "initial")
+            .map_err(|e| JobError::Input(e.to_string()))?;
+        let map = JointMap::new(model);
+        let theta0 = DVector::from_iterator(map.len(), map.joint.iter().map(|&c| q_given[c]));
+        let (q0, _) = static_equilibrium(model, &theta0).map_err(input_err)?;
+        let reference = match &s.reference {
+            Some(r) => Some(build_reference(model, &map, r, &q0)?),
+            None => None,
+        };
+        let rate = match s.controller.as_ref().map(|c| c.rate) {
+            None => None,
+            Some(Some(hz)) if hz > 0.0 && hz.is_finite() => Some(ControlRate::Period(1.0 / hz)),
+            Some(Some(hz)) => {
+                return Err(input_err(format!(
+                    "controller.rate: must be positive [Hz], got {hz}"
+                )))
+            }
+            Some(None) => Some(ControlRate::Continuous),
+        };
+        let allocation = match &s.allocation {
+            Some(a) => Some(allocation(model, &map, a)?),
+            None => None,
+        };
+        // Torques and series act as a disturbance on top of the controller's.
+        let disturbance = if s.inputs.is_given() {
+            Some(super::job::scenario_torques(s, model)?)
+        } else {
+            None
+        };
+        Ok(TrackPlan {
+            q0,
+            v0,
+            theta0,
+            reference,
+            rate,
+            allocation,
+            disturbance,
+        })
+    }
+}
+
+/// The thresholds of `th` that `m` exceeds, one message each (`flexkane track` exits with code 5
+/// when there are any).
+pub fn thresholds_exceeded(m: &TrackingMetrics, th: &Thresholds) -> Vec<String> {
+    let mut exceeded = Vec::new();
+    let check =
+        |name: &str, vals: &[f64], labels: &[String], lim: Option<f64>, out: &mut Vec<String>| {
+            if let Some(l) = lim {
+                for (v, j) in vals.iter().zip(labels) {
+                    if *v > l {
+                        out.push(format!("{name} of {j}: {v:.6e} > threshold {l:.6e}"));
+                    }
+                }
+            }
+        };
+    check(
+        "rms_error",
+        &m.rms_error,
+        &m.joints,
+        th.rms_error,
+        &mut exceeded,
+    );
+    check(
+        "max_error",
+        &m.max_error,
+        &m.joints,
+        th.max_error,
+        &mut exceeded,
+    );
+    check(
+        "residual_vibration",
+        &m.residual_tip_rms,
+        &m.links,
+        th.residual_vibration,
+        &mut exceeded,
+    );
+    if let Some(l) = th.qp_failures {
+        if m.qp_failures > l {
+            exceeded.push(format!("qp_failures: {} > threshold {l}", m.qp_failures));
+        }
+    }
+    exceeded
+}
+
+const NO_REFERENCE: &str = "reference: a tracking scenario needs a reference block";
+const NO_CONTROLLER: &str = "controller: a tracking scenario needs a controller block";
+
 /// Run a tracking scenario (its `reference` and `controller` blocks are required), watched by
 /// `opts` (stop flag, progress).
 pub fn run_tracking(
@@ -235,14 +354,13 @@ pub fn run_tracking(
         .clone()
         .unwrap_or_else(|| PathBuf::from("scenario"));
     s.check_blocks(&blocks_path, super::scenario::Runner::Track)?;
-    let r = s
-        .reference
-        .as_ref()
-        .ok_or_else(|| input_err("reference: a tracking scenario needs a reference block"))?;
+    if s.reference.is_none() {
+        return Err(input_err(NO_REFERENCE));
+    }
     let c = s
         .controller
         .as_ref()
-        .ok_or_else(|| input_err("controller: a tracking scenario needs a controller block"))?;
+        .ok_or_else(|| input_err(NO_CONTROLLER))?;
     let load = LoadOptions {
         flexibility: s.flexibility.clone(),
         package_paths: s.package_paths.clone(),
@@ -254,23 +372,12 @@ pub fn run_tracking(
         model.gravity = Vector3::from(g);
     }
     let model = model;
-    let named = NamedState {
-        q: s.initial.q.clone(),
-        v: s.initial.v.clone(),
-    };
-    let (q_given, v0) = named
-        .to_vectors(&model, "initial")
-        .map_err(|e| JobError::Input(e.to_string()))?;
     let map = JointMap::new(&model);
-    // Start at rest in static equilibrium under gravity at the given link angles (springs and
-    // beams deflected as the controller's gravity compensation holds them).
-    let theta0 = DVector::from_iterator(map.len(), map.joint.iter().map(|&c| q_given[c]));
-    let (q0, _) = static_equilibrium(&model, &theta0).map_err(input_err)?;
-    let reference = build_reference(&model, &map, r, &q0)?;
     let n = map.len();
+    let plan = TrackPlan::new(s, &model)?;
+    let (q0, v0) = (&plan.q0, &plan.v0);
     // PD gains from the link-side inertia at the start pose, for the requested bandwidth.
-    let gains: Gains = pd_gains(&model, &theta0, c.bandwidth, c.damping).map_err(input_err)?;
-    let _ = n;
+    let gains: Gains = pd_gains(&model, &plan.theta0, c.bandwidth, c.damping).map_err(input_err)?;
     let controller: Box<dyn crate::control::Controller> = match c.kind {
         ControllerKind::MotorPd => Box::new(MotorPd::new(&model, gains).map_err(input_err)?),
         ControllerKind::ComputedTorque => {
@@ -286,27 +393,19 @@ pub fn run_tracking(
         SensingSpec::MotorAndTip => Sensing::MotorAndTip,
         SensingSpec::Full => Sensing::Full,
     };
-    let rate = match c.rate {
-        Some(hz) if hz > 0.0 && hz.is_finite() => ControlRate::Period(1.0 / hz),
-        Some(hz) => {
-            return Err(input_err(format!(
-                "controller.rate: must be positive [Hz], got {hz}"
-            )))
-        }
-        None => ControlRate::Continuous,
-    };
+    let reference = plan.reference.ok_or_else(|| input_err(NO_REFERENCE))?;
+    let rate = plan.rate.ok_or_else(|| input_err(NO_CONTROLLER))?;
     let mut spec = ControlSpec::new(controller, reference, sensing, rate);
-    if let Some(a) = &s.allocation {
-        spec = spec.with_allocation(allocation(&model, &map, a)?);
+    if let Some(a) = plan.allocation {
+        spec = spec.with_allocation(a);
     }
-    if s.inputs.is_given() {
-        // Torques and series act as a disturbance on top of the controller's.
-        spec = spec.with_disturbance(super::job::scenario_torques(s, &model)?);
+    if let Some(d) = plan.disturbance {
+        spec = spec.with_disturbance(d);
     }
     let dir = s.output.dir.clone();
     std::fs::create_dir_all(&dir)
         .map_err(|e| JobError::Output(format!("{}: cannot create: {e}", dir.display())))?;
-    let mut sim = Simulator::with_control(RobotSystem::new(&model), &s.integrator, &q0, &v0, spec)
+    let mut sim = Simulator::with_control(RobotSystem::new(&model), &s.integrator, q0, v0, spec)
         .map_err(input_err)?;
     sim.set_sample_interval(s.output.dt).map_err(input_err)?;
     let mut states = StatesWriter::create(&model, dir.join(crate::output::STATES_CSV))
@@ -397,48 +496,10 @@ pub fn run_tracking(
     summary.wall_time = wall_time;
     summary.max_tip = max_tip;
     summary.stop = result.status.clone();
-    let mut exceeded = Vec::new();
-    if let (Some(m), Some(th)) = (&metrics, &s.thresholds) {
-        let check = |name: &str,
-                     vals: &[f64],
-                     labels: &[String],
-                     lim: Option<f64>,
-                     out: &mut Vec<String>| {
-            if let Some(l) = lim {
-                for (v, j) in vals.iter().zip(labels) {
-                    if *v > l {
-                        out.push(format!("{name} of {j}: {v:.6e} > threshold {l:.6e}"));
-                    }
-                }
-            }
-        };
-        check(
-            "rms_error",
-            &m.rms_error,
-            &m.joints,
-            th.rms_error,
-            &mut exceeded,
-        );
-        check(
-            "max_error",
-            &m.max_error,
-            &m.joints,
-            th.max_error,
-            &mut exceeded,
-        );
-        check(
-            "residual_vibration",
-            &m.residual_tip_rms,
-            &m.links,
-            th.residual_vibration,
-            &mut exceeded,
-        );
-        if let Some(l) = th.qp_failures {
-            if m.qp_failures > l {
-                exceeded.push(format!("qp_failures: {} > threshold {l}", m.qp_failures));
-            }
-        }
-    }
+    let exceeded = match (&metrics, &s.thresholds) {
+        (Some(m), Some(th)) => thresholds_exceeded(m, th),
+        _ => Vec::new(),
+    };
     if let Some(m) = &metrics {
         summary.extra.insert(
             "tracking".into(),
