@@ -183,8 +183,9 @@ Controller = Union[Callable[[float, np.ndarray, np.ndarray], Any], PD]
 
 class Simulator(_flexkane.Simulator):
     """A simulation of one model: ``reset(q, v)``, ``advance_to(t, tau)`` (tau held over the
-    interval) and ``track(t_end, controller, rate)`` (a controller at a rate with a zero-order
-    hold). ``t`` [s], ``q``, ``v`` and ``stats`` give the current state and counters.
+    interval, one integrator session across the calls) and ``track(scenario, controller)`` /
+    ``track(controller=..., t_end=...)`` (a controller at a rate with a zero-order hold).
+    ``t`` [s], ``q``, ``v`` and ``stats`` give the current state and counters.
 
     ``Simulator(model, integrator="radau5", rtol=1e-6, atol=1e-8, step=None, gravity=None,
     motors_locked=False)``.
@@ -192,19 +193,52 @@ class Simulator(_flexkane.Simulator):
 
     def track(
         self,
-        t_end: float,
-        controller: Controller,
-        rate: float = 1000.0,
+        scenario: Union[PathArg, float, None] = None,
+        controller: Optional[Controller] = None,
+        t_end: Optional[float] = None,
+        rate: Optional[float] = None,
         dt: Optional[float] = None,
     ) -> Result:
-        """Run ``controller(t, q, v) -> tau`` (NumPy arrays in, one torque per joint out, as in
-        ``model.joints``) every ``1/rate`` s [Hz] from the current time to ``t_end`` [s], the
-        torque held between ticks; or a :class:`PD` (the same law in Rust). Returns the rows
-        every ``dt`` [s] (default ``1/rate``): ``t``, coordinates, ``<name>_dot``,
-        ``tau.<joint>``. Raises :class:`SimulationError` with the partial ``Result`` when the
-        run fails (a controller exception is its ``__cause__``)."""
+        """Run ``controller(t, q, v) -> tau`` (NumPy arrays in: time [s], coordinates and rates
+        of length nq; one torque per joint out, as in ``model.joints``, [N·m] or [N]) every
+        ``1/rate`` s, the torque held between ticks; or a :class:`PD` (the same law in Rust).
+        Returns the rows every ``dt`` [s]: ``t``, coordinates, ``<name>_dot``, ``tau.<joint>``
+        (applied), and in ``summary`` the counters, ``stop``, ``final_time`` and the time spent
+        in the Python controller.
+
+        Without a scenario the run goes from the current state to ``t_end`` [s]; ``rate``
+        defaults to 1000 Hz and ``dt`` to ``1/rate``. ``track(t_end, controller)`` (a number
+        first) is the same as ``track(controller=controller, t_end=t_end)``.
+
+        With ``scenario`` (a tracking scenario YAML, as ``flexkane track`` reads, for the robot
+        of this Simulator: same coordinates, same gravity) the controller replaces the file's
+        ``controller`` block: the simulator goes back to t = 0 at the scenario's start (at rest
+        in static equilibrium at its ``initial`` link angles, with its ``initial`` speeds, as
+        ``flexkane track`` starts; counters reset), and ``t_end``, ``rate`` and ``dt`` default
+        to its ``duration``, ``controller.rate`` [Hz] and ``output.dt``. The file's ``inputs``
+        torques and series are added to the controller's as a disturbance, its ``allocation``
+        QP limits the controller's torques, and against its ``reference`` the tracking metrics
+        are computed (``summary["tracking"]``: RMS and max error per joint, residual tip
+        vibration, ...; ``summary["thresholds_exceeded"]`` against its ``thresholds``). The
+        controller always gets the full state (the block's ``sensing``, ``kind`` and gains are
+        its own business). The model and the integrator are this Simulator's; no files are
+        written. Blocks ``flexkane track`` does not run (``collision``, locked motors) raise
+        :class:`LoadError`.
+
+        Raises :class:`SimulationError` with the partial ``Result`` when the run fails (a
+        controller exception is its ``__cause__``)."""
+        if isinstance(scenario, (int, float)) and not isinstance(scenario, bool):
+            if t_end is not None:
+                raise TypeError("track: t_end given twice (first argument and t_end=)")
+            scenario, t_end = None, float(scenario)
+        if controller is None:
+            raise TypeError("track: a controller is required (controller=...)")
+        if scenario is None and t_end is None:
+            raise TypeError("track: give a scenario file or t_end [s]")
         try:
-            columns, values, info = self._track(t_end, controller, rate, dt)
+            columns, values, info = self._track(
+                t_end, controller, rate, dt, None if scenario is None else str(scenario)
+            )
         except SimulationError as e:
             if isinstance(e.result, tuple):
                 e.result = Result(*e.result)

@@ -102,7 +102,9 @@ class Simulator:
         self,
         q: Optional[Union[_Vec, Mapping[str, float]]] = None,
         v: Optional[Union[_Vec, Mapping[str, float]]] = None,
-    ) -> None: ...
+    ) -> None:
+        """Back to t = 0 at `q`, `v`; counters zeroed; the next `advance_to` starts a new
+        integrator session."""
     @property
     def t(self) -> float:
         """Current time [s]."""
@@ -113,11 +115,18 @@ class Simulator:
     @property
     def stats(self) -> Dict[str, int]: ...
     def advance_to(self, t: float, tau: Optional[Union[_Vec, Mapping[str, float]]] = None) -> None:
-        """Advance to `t` [s], `tau` (per joint) held; lock released."""
+        """Advance to `t` [s], `tau` (per joint) held; one integrator session across calls (a
+        new `tau` is told to it as a control tick); lock released."""
     def _track(
         self,
-        t_end: float,
+        t_end: Optional[float],
         controller: Union[Callable[[float, _F64, _F64], _Vec], PD],
-        rate: float = 1000.0,
+        rate: Optional[float] = None,
         dt: Optional[float] = None,
-    ) -> Tuple[List[str], _F64, Dict[str, Any]]: ...
+        scenario: Optional[_Path] = None,
+    ) -> Tuple[List[str], _F64, Dict[str, Any]]:
+        """The engine of `flexkane.Simulator.track(scenario=None, controller=None, t_end=None,
+        rate=None, dt=None) -> Result` (the public method, in `flexkane/__init__.py`): with
+        `scenario`, back to t = 0 at its start, and `t_end`, `rate` [Hz], `dt` [s] default to
+        its `duration`, `controller.rate`, `output.dt`; without, from the current state to
+        `t_end`, 1000 Hz, rows every 1/rate."""

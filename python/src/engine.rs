@@ -1,15 +1,26 @@
-//! The binding's one point of contact with the library's time stepping (`flexkane::sim`):
-//! advancing a state under held torques and running a controller at a rate. Everything here is
-//! plain Rust (no Python types) so it runs with the interpreter lock released; re-point these
-//! two functions when the library's `Simulator` changes.
+//! The binding's one point of contact with the library's time stepping (`flexkane::sim`): a
+//! [`Session`] that advances a state under held torques across calls, and [`track`], a
+//! controller at a rate. Everything here is plain Rust (no Python types) so it runs with the
+//! interpreter lock released; re-point these when the library's `Simulator` changes.
 //!
-//! Both build a [`Simulator`] for the call from the current state (the library's simulator
-//! borrows its model and is not `Send`, so it cannot live inside a Python object): the
-//! simulator's clock starts at 0 and the offset `t0` is added back here.
+//! A [`Session`] owns a library [`Simulator`] on the shared model (a `Simulator<'static>`, which
+//! is `Send`) and keeps it from one `advance_to` to the next: one integrator session (step size,
+//! error history, Jacobian, factorization) until the Python simulator is reset or runs `track`.
+//! New torques are handed to it as a control tick hands them to its own loop
+//! ([`Simulator::set_input`]: the method is told that its right-hand side stepped); unchanged
+//! torques are no event at all. [`track`] builds a simulator for the call, one session over all
+//! its ticks. The library simulator's clock starts at 0: the offset `t0` of its start on the
+//! Python clock is added back here.
 
-use flexkane::control::{ControlError, Controller, Measurement, RefSample, Reference, Sensing};
+use std::sync::Arc;
+
+use flexkane::control::{
+    AllocationConfig, ControlError, Controller, Measurement, RefSample, Reference, Sensing,
+    TrackingMetrics,
+};
 use flexkane::sim::{
-    ConstantTorque, ControlRate, ControlSpec, RobotSystem, Simulator, SimulatorError, StopReason,
+    ConstantTorque, ControlRate, ControlSpec, ModelRef, RobotSystem, Simulator, SimulatorError,
+    StopReason, TorqueInput,
 };
 use flexkane::Model;
 use flexkane_integrators::{Flow, IntegratorConfig, Stats};
@@ -33,7 +44,7 @@ pub struct State {
 /// What the stepping needs besides the state.
 pub struct Setup<'a> {
     /// The model (gravity already applied).
-    pub model: &'a Model,
+    pub model: &'a Arc<Model>,
     /// Integrator and settings.
     pub config: &'a IntegratorConfig,
     /// Motors held by their brakes (motor coordinates and rigid joints fixed).
@@ -73,31 +84,60 @@ impl Stop {
     }
 }
 
-fn system<'a>(setup: &Setup<'a>) -> RobotSystem<'a> {
-    let mut s = RobotSystem::new(setup.model);
-    if setup.motors_locked {
+fn system<'m>(model: impl Into<ModelRef<'m>>, motors_locked: bool) -> RobotSystem<'m> {
+    let mut s = RobotSystem::new(model);
+    if motors_locked {
         s.lock_motors();
     }
     s
 }
 
+/// One integrator session under held torques, kept across `advance_to` calls.
+pub struct Session {
+    sim: Simulator<'static>,
+    /// Python time of the library simulator's t = 0 \[s\].
+    t0: f64,
+    /// The generalized forces held now (length dof).
+    tau: DVector<f64>,
+}
+
+impl Session {
+    /// A session starting at `state` (its time is the session's t = 0) under `tau`.
+    fn start(setup: &Setup<'_>, state: &State, tau: &DVector<f64>) -> Result<Self, SimulatorError> {
+        let sys = system(Arc::clone(setup.model), setup.motors_locked)
+            .with_input(Box::new(ConstantTorque(tau.clone())));
+        Ok(Session {
+            sim: Simulator::new(sys, setup.config, &state.q, &state.v)?,
+            t0: state.t,
+            tau: tau.clone(),
+        })
+    }
+}
+
 /// Advance `state` to `t_end` \[s\] with the generalized forces `tau` (length dof) held over the
-/// interval. On failure the state is the last one reached.
+/// interval, in `session` (started here when there is none). On failure the state is the last
+/// one reached (the session restarts from it at the next call).
 pub fn advance(
     setup: &Setup<'_>,
     state: &mut State,
+    session: &mut Option<Session>,
     t_end: f64,
     tau: &DVector<f64>,
 ) -> Result<Stop, SimulatorError> {
-    let sys = system(setup).with_input(Box::new(ConstantTorque(tau.clone())));
-    let mut sim = Simulator::new(sys, setup.config, &state.q, &state.v)?;
-    let r = sim.advance_to(t_end - state.t);
-    let stop = Stop::of(&r.status);
-    state.t = if stop.completed() {
-        t_end
-    } else {
-        state.t + r.t
+    let s = match session.take() {
+        Some(mut s) => {
+            if s.tau != *tau {
+                s.sim.set_input(Box::new(ConstantTorque(tau.clone())));
+                s.tau.copy_from(tau);
+            }
+            s
+        }
+        None => Session::start(setup, state, tau)?,
     };
+    let s = session.insert(s);
+    let r = s.sim.advance_to(t_end - s.t0);
+    let stop = Stop::of(&r.status);
+    state.t = if stop.completed() { t_end } else { s.t0 + r.t };
     state.q.copy_from(&r.q);
     state.v.copy_from(&r.v);
     state.stats += r.stats;
@@ -173,30 +213,74 @@ impl Controller for LawController<'_> {
     }
 }
 
-/// Run `law` every `period` \[s\] (zero-order hold) from `state` to `t_end`, appending a row
-/// `[t, q, v, tau per joint]` every `dt` \[s\] (from `state.t`, the first row at `state.t`) to
-/// `rows`. `actuated[j]` is the coordinate joint `j`'s actuator acts on.
-#[allow(clippy::too_many_arguments)]
+/// What a tracking scenario adds around the law (`flexkane::sim::track::TrackPlan`): the
+/// reference the metrics measure against, the allocation QP, a disturbance.
+#[derive(Default)]
+pub struct Extras {
+    /// Link-side reference (for the tracking metrics; the law does not see it).
+    pub reference: Option<Box<dyn Reference>>,
+    /// The allocation QP between the law's forces and the robot.
+    pub allocation: Option<AllocationConfig>,
+    /// Generalized forces added to the law's.
+    pub disturbance: Option<Box<dyn TorqueInput>>,
+}
+
+/// The control loop of a [`track`] call.
+pub struct Loop<'a> {
+    /// The law, run at every tick.
+    pub law: &'a mut dyn JointLaw,
+    /// Tick period \[s\].
+    pub period: f64,
+    /// Row interval \[s\].
+    pub dt: f64,
+    /// `actuated[j]`: the coordinate joint `j`'s actuator acts on.
+    pub actuated: &'a [usize],
+    /// A scenario's additions.
+    pub extras: Extras,
+}
+
+/// How a [`track`] call ended.
+pub struct Tracked {
+    /// Why it ended.
+    pub stop: Stop,
+    /// Tracking metrics against the scenario's reference (with one).
+    pub metrics: Option<TrackingMetrics>,
+}
+
+/// Run `lp.law` every `lp.period` \[s\] (zero-order hold) from `state` to `t_end`, appending a
+/// row `[t, q, v, tau per joint]` every `lp.dt` \[s\] (from `state.t`, the first row at
+/// `state.t`) to `rows`.
 pub fn track(
     setup: &Setup<'_>,
     state: &mut State,
     t_end: f64,
-    law: &mut dyn JointLaw,
-    period: f64,
-    dt: f64,
-    actuated: &[usize],
+    lp: Loop<'_>,
     rows: &mut Vec<f64>,
-) -> Result<Stop, SimulatorError> {
-    let nj = actuated.len();
+) -> Result<Tracked, SimulatorError> {
+    let nj = lp.actuated.len();
     let t0 = state.t;
-    let spec = ControlSpec::new(
-        Box::new(LawController { law, t0 }),
-        Box::new(NoReference(nj)),
+    let with_reference = lp.extras.reference.is_some();
+    let reference = lp
+        .extras
+        .reference
+        .unwrap_or_else(|| Box::new(NoReference(nj)));
+    let mut spec = ControlSpec::new(
+        Box::new(LawController { law: lp.law, t0 }),
+        reference,
         Sensing::Full,
-        ControlRate::Period(period),
+        ControlRate::Period(lp.period),
     );
-    let mut sim = Simulator::with_control(system(setup), setup.config, &state.q, &state.v, spec)?;
-    sim.set_sample_interval(dt)?;
+    if let Some(a) = lp.extras.allocation {
+        spec = spec.with_allocation(a);
+    }
+    if let Some(d) = lp.extras.disturbance {
+        spec = spec.with_disturbance(d);
+    }
+    let model: &Model = setup.model;
+    let sys = system(model, setup.motors_locked);
+    let mut sim = Simulator::with_control(sys, setup.config, &state.q, &state.v, spec)?;
+    sim.set_sample_interval(lp.dt)?;
+    let actuated = lp.actuated;
     let r = sim.advance_to_with(t_end - t0, &mut |s| {
         rows.push(t0 + s.t);
         rows.extend(s.q.iter());
@@ -210,5 +294,6 @@ pub fn track(
     state.v.copy_from(&r.v);
     state.ticks += r.ticks;
     state.stats += r.stats;
-    Ok(stop)
+    let metrics = if with_reference { sim.metrics() } else { None };
+    Ok(Tracked { stop, metrics })
 }

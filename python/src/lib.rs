@@ -6,14 +6,16 @@
 //! time stepping goes through [`engine`] only. The interpreter lock is released while the
 //! library integrates (`simulate`, `Simulator.advance_to`, `Simulator.track` between ticks).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, PoisonError};
 
 use flexkane::io::{load_robot, LoadError as RustLoadError, LoadOptions};
 use flexkane::kane::{self, Data, Motors};
-use flexkane::sim::actuated_coordinate;
 use flexkane::sim::api::{self, Overrides, SimulateError};
+use flexkane::sim::scenario::Runner;
+use flexkane::sim::track::{thresholds_exceeded, Thresholds, TrackPlan};
+use flexkane::sim::{actuated_coordinate, ControlRate, Scenario, ScenarioError};
 use flexkane::Model;
 use flexkane_integrators::{IntegratorConfig, Method, Stats, Tolerance};
 use nalgebra::{DVector, Vector3};
@@ -726,13 +728,15 @@ fn stats_dict<'py>(py: Python<'py>, s: &Stats, ticks: usize) -> PyResult<Bound<'
 /// A simulation of one model under held torques or a controller at a rate.
 #[pyclass(name = "Simulator", module = "flexkane", subclass)]
 pub struct PySimulator {
-    model: Arc<Model>,
-    actuated: Vec<usize>,
-    joint_names: Vec<String>,
+    /// The model it runs (the gravity override applied), with its joint tables.
+    model: PyModel,
     config: IntegratorConfig,
     motors_locked: bool,
     state: engine::State,
-    coordinate_names: Vec<String>,
+    /// The integrator session of `advance_to`, kept across calls until `reset` or `track`. (A
+    /// `Mutex` only because a Python class must be `Sync`: every method that uses it takes
+    /// `&mut self`, so it is reached through `get_mut`, never locked.)
+    session: Mutex<Option<engine::Session>>,
 }
 
 impl PySimulator {
@@ -764,6 +768,80 @@ impl PySimulator {
         d.set_item("v", array1(py, &self.state.v))?;
         Ok(d.into_any().unbind())
     }
+
+    /// The `advance_to` session (`&mut self`: never contended).
+    fn session(&mut self) -> &mut Option<engine::Session> {
+        self.session
+            .get_mut()
+            .unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Back to t = 0 at (q, v), zero counters, no session (the next `advance_to` starts one).
+    fn restart_at(&mut self, q: DVector<f64>, v: DVector<f64>) {
+        self.state.q = q;
+        self.state.v = v;
+        self.state.t = 0.0;
+        self.state.stats = Stats::default();
+        self.state.ticks = 0;
+        *self.session() = None;
+    }
+}
+
+/// A tracking scenario read for `Simulator.track`: its plan on the simulator's model and the
+/// values it supplies.
+struct ScenarioRun {
+    plan: TrackPlan,
+    duration: f64,
+    dt: f64,
+    rate: Option<ControlRate>,
+    thresholds: Option<Thresholds>,
+}
+
+/// Reads `path` for a simulator of `model`: the blocks `flexkane track` runs, the same robot
+/// (coordinates) and gravity.
+fn scenario_run(py: Python<'_>, path: &Path, model: &Model) -> PyResult<ScenarioRun> {
+    let scenario_error = |e: ScenarioError| raise(py, "LoadError", |c| c.call1((e.to_string(),)));
+    let s = Scenario::from_file(path).map_err(scenario_error)?;
+    s.check_blocks(path, Runner::Track)
+        .map_err(scenario_error)?;
+    let opts = LoadOptions {
+        flexibility: s.flexibility.clone(),
+        package_paths: s.package_paths.clone(),
+        require_meshes: false,
+    };
+    let robot = py
+        .allow_threads(|| load_robot(&s.robot, &opts))
+        .map_err(|e| load_error(py, &e))?;
+    let (ours, theirs) = (&model.coordinates.names, &robot.model.coordinates.names);
+    if ours != theirs {
+        return Err(PyValueError::new_err(format!(
+            "{}: the scenario's robot {} has the coordinates [{}], this Simulator's model has \
+             [{}]: make the Simulator from that robot (flexkane.load)",
+            path.display(),
+            s.robot.display(),
+            theirs.join(", "),
+            ours.join(", ")
+        )));
+    }
+    if let Some(g) = s.gravity {
+        if Vector3::from(g) != model.gravity {
+            return Err(PyValueError::new_err(format!(
+                "{}: gravity: the scenario's {g:?} m/s² is not this Simulator's {:?}: make the \
+                 Simulator with gravity={g:?}",
+                path.display(),
+                model.gravity.as_slice()
+            )));
+        }
+    }
+    let plan = TrackPlan::new(&s, model)
+        .map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
+    Ok(ScenarioRun {
+        rate: plan.rate,
+        plan,
+        duration: s.duration,
+        dt: s.output.dt,
+        thresholds: s.thresholds,
+    })
 }
 
 #[pymethods]
@@ -805,10 +883,13 @@ impl PySimulator {
         };
         let n = m.dof();
         Ok(PySimulator {
-            coordinate_names: m.coordinates.names.clone(),
-            model: m,
-            actuated: model.actuated.clone(),
-            joint_names: model.joint_names.clone(),
+            model: PyModel {
+                model: m,
+                id: model.id,
+                actuated: model.actuated.clone(),
+                joint_coords: model.joint_coords.clone(),
+                joint_names: model.joint_names.clone(),
+            },
             config,
             motors_locked,
             state: engine::State {
@@ -818,28 +899,21 @@ impl PySimulator {
                 stats: Stats::default(),
                 ticks: 0,
             },
+            session: Mutex::new(None),
         })
     }
 
-    /// Back to t = 0 at `q`, `v` (arrays of length nq or dicts {coordinate: value}; default 0).
+    /// Back to t = 0 at `q`, `v` (arrays of length nq or dicts {coordinate: value}; default 0),
+    /// counters at zero; the next `advance_to` starts a new integrator session.
     #[pyo3(signature = (q=None, v=None))]
     fn reset(
         &mut self,
         q: Option<&Bound<'_, PyAny>>,
         v: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
-        let helper = PyModel {
-            model: Arc::clone(&self.model),
-            id: 0,
-            actuated: Vec::new(),
-            joint_coords: Vec::new(),
-            joint_names: Vec::new(),
-        };
-        self.state.q = helper.state_vector(q, "q")?;
-        self.state.v = helper.state_vector(v, "v")?;
-        self.state.t = 0.0;
-        self.state.stats = Stats::default();
-        self.state.ticks = 0;
+        let q = self.model.state_vector(q, "q")?;
+        let v = self.model.state_vector(v, "v")?;
+        self.restart_at(q, v);
         Ok(())
     }
 
@@ -869,8 +943,11 @@ impl PySimulator {
 
     /// Advance to time `t` [s] with `tau` held over the interval: one torque per joint
     /// (`model.joints` order; a flexible joint's acts on its motor, as the CLI's `--tau`) as an
-    /// array or a dict {joint: value}; `None` is zero. The interpreter lock is released while
-    /// integrating. Raises `SimulationError` (with the state reached) when the run fails.
+    /// array or a dict {joint: value}; `None` is zero. One integrator session runs across the
+    /// calls (step size, Jacobian and factorization kept); a `tau` that differs from the last
+    /// call's is a step of the held input, told to the integrator as a control tick. The
+    /// interpreter lock is released while integrating. Raises `SimulationError` (with the state
+    /// reached) when the run fails.
     #[pyo3(signature = (t, tau=None))]
     fn advance_to(
         &mut self,
@@ -884,15 +961,19 @@ impl PySimulator {
                 self.state.t
             )));
         }
-        let forces = self.joint_forces(tau)?;
+        let forces = self.model.joint_forces(tau)?;
         let setup = engine::Setup {
-            model: &self.model,
+            model: &self.model.model,
             config: &self.config,
             motors_locked: self.motors_locked,
         };
         let state = &mut self.state;
+        let session = self
+            .session
+            .get_mut()
+            .unwrap_or_else(PoisonError::into_inner);
         let stop = py
-            .allow_threads(|| engine::advance(&setup, state, t, &forces))
+            .allow_threads(|| engine::advance(&setup, state, session, t, &forces))
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         if !stop.completed() {
             let partial = self.state_tuple(py)?;
@@ -903,35 +984,74 @@ impl PySimulator {
 
     /// Run `controller` every 1/`rate` s [Hz] up to time `t_end` [s] (zero-order hold between
     /// ticks): a Python callable `controller(t, q, v) -> tau` (NumPy arrays in, one torque per
-    /// joint out) or a `flexkane.PD`. Rows every `dt` [s] (default 1/rate) from the current
-    /// time: returns `(columns, values)`; the Python wrapper makes a `Result`. The lock is
-    /// released between ticks.
-    #[pyo3(signature = (t_end, controller, rate=1000.0, dt=None))]
+    /// joint out) or a `flexkane.PD`. Rows every `dt` [s] from the current time. With
+    /// `scenario` (a tracking scenario file), the simulator first goes back to t = 0 at the
+    /// scenario's start, and `t_end`, `rate`, `dt` default to its `duration`,
+    /// `controller.rate`, `output.dt` (see the Python wrapper `Simulator.track`). Returns
+    /// `(columns, values, summary)`; the Python wrapper makes a `Result`. The lock is released
+    /// between ticks.
+    #[pyo3(signature = (t_end, controller, rate=None, dt=None, scenario=None))]
     fn _track<'py>(
         &mut self,
         py: Python<'py>,
-        t_end: f64,
+        t_end: Option<f64>,
         controller: &Bound<'py, PyAny>,
-        rate: f64,
+        rate: Option<f64>,
         dt: Option<f64>,
+        scenario: Option<PathBuf>,
     ) -> PyResult<TrackOutput<'py>> {
-        if !(rate > 0.0 && rate.is_finite()) {
+        let run = match &scenario {
+            Some(p) => Some(scenario_run(py, p, &self.model.model)?),
+            None => None,
+        };
+        // The tick period [s]: the argument's, the file's (as `flexkane track` computes it), or
+        // 1 ms.
+        if let Some(hz) = rate.filter(|hz| !(*hz > 0.0 && hz.is_finite())) {
             return Err(PyValueError::new_err(format!(
-                "rate must be positive, got {rate}"
+                "rate must be positive, got {hz}"
             )));
         }
-        if !(t_end.is_finite() && t_end > self.state.t) {
+        let period = match (rate, run.as_ref().and_then(|r| r.rate)) {
+            (Some(hz), _) => 1.0 / hz,
+            (None, Some(ControlRate::Period(p))) => p,
+            (None, Some(ControlRate::Continuous)) => {
+                return Err(PyValueError::new_err(format!(
+                    "{}: controller.rate: not given, so the scenario's controller would run \
+                     continuously; a Python controller runs at a rate: give rate=... [Hz] (or \
+                     controller.rate in the file)",
+                    scenario
+                        .as_deref()
+                        .unwrap_or(Path::new("scenario"))
+                        .display()
+                )))
+            }
+            (None, None) => 1e-3,
+        };
+        let t_end = match (t_end, &run) {
+            (Some(t), _) => t,
+            (None, Some(r)) => r.duration,
+            (None, None) => {
+                return Err(PyTypeError::new_err(
+                    "track: give t_end [s] or a scenario file",
+                ))
+            }
+        };
+        let start = match &run {
+            Some(_) => 0.0,
+            None => self.state.t,
+        };
+        if !(t_end.is_finite() && t_end > start) {
             return Err(PyValueError::new_err(format!(
-                "track: t_end = {t_end} must be finite and after the current time {}",
-                self.state.t
+                "track: t_end = {t_end} must be finite and after the start time {start}"
             )));
         }
-        let period = 1.0 / rate;
-        let dt = dt.unwrap_or(period);
-        let nj = self.actuated.len();
-        let mut rows = Vec::new();
-        let mut controller_time = None;
-        let (stop, cause) = if let Ok(pd) = controller.downcast::<PyPd>() {
+        let dt = dt.or(run.as_ref().map(|r| r.dt)).unwrap_or(period);
+        let nj = self.model.actuated.len();
+        enum Law {
+            Rust(PdLaw),
+            Python(PyLaw),
+        }
+        let mut law = if let Ok(pd) = controller.downcast::<PyPd>() {
             let pd = pd.get().clone();
             if pd.kp.len() != nj {
                 return Err(PyValueError::new_err(format!(
@@ -939,35 +1059,67 @@ impl PySimulator {
                     pd.kp.len()
                 )));
             }
-            let mut law = PdLaw {
+            Law::Rust(PdLaw {
                 pd,
-                actuated: self.actuated.clone(),
-            };
-            (
-                self.run_law(py, &mut law, t_end, period, dt, &mut rows),
-                None,
-            )
+                actuated: self.model.actuated.clone(),
+            })
         } else if controller.is_callable() {
-            let mut law = PyLaw {
+            Law::Python(PyLaw {
                 f: controller.clone().unbind(),
                 error: None,
                 n_joints: nj,
                 time: 0.0,
                 calls: 0,
-            };
-            let stop = self.run_law(py, &mut law, t_end, period, dt, &mut rows);
-            controller_time = Some((law.time, law.calls));
-            (stop, law.error.take())
+            })
         } else {
             return Err(PyTypeError::new_err(
                 "controller must be a callable controller(t, q, v) -> tau or a flexkane.PD",
             ));
         };
-        let stop = stop?;
+        // The run's state: the scenario's start, or where the simulator is.
+        let (extras, thresholds) = match run {
+            Some(r) => {
+                self.restart_at(r.plan.q0, r.plan.v0);
+                let extras = engine::Extras {
+                    reference: r.plan.reference,
+                    allocation: r.plan.allocation,
+                    disturbance: r.plan.disturbance,
+                };
+                (extras, r.thresholds)
+            }
+            None => (engine::Extras::default(), None),
+        };
+        // The held-torque session does not know of the state this run reaches.
+        *self.session() = None;
+        let mut rows = Vec::new();
+        let lp = engine::Loop {
+            law: match &mut law {
+                Law::Rust(l) => l,
+                Law::Python(l) => l,
+            },
+            period,
+            dt,
+            actuated: &self.model.actuated,
+            extras,
+        };
+        let setup = engine::Setup {
+            model: &self.model.model,
+            config: &self.config,
+            motors_locked: self.motors_locked,
+        };
+        let state = &mut self.state;
+        let tracked = py.allow_threads(|| engine::track(&setup, state, t_end, lp, &mut rows));
+        let (controller_time, cause) = match &mut law {
+            Law::Rust(_) => (None, None),
+            Law::Python(l) => (Some((l.time, l.calls)), l.error.take()),
+        };
+        let tracked = tracked.map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let stop = tracked.stop;
+        let names = &self.model.model.coordinates.names;
         let mut columns = vec!["t".to_string()];
-        columns.extend(self.coordinate_names.iter().cloned());
-        columns.extend(self.coordinate_names.iter().map(|c| format!("{c}_dot")));
-        columns.extend(self.joint_names.iter().map(|j| format!("tau.{j}")));
+        columns.extend(names.iter().cloned());
+        columns.extend(names.iter().map(|c| format!("{c}_dot")));
+        columns.extend(self.model.joint_names.iter().map(|j| format!("tau.{j}")));
         let nc = columns.len();
         let values = Array2::from_shape_vec((rows.len() / nc, nc), rows)
             .map_err(|e| PyValueError::new_err(e.to_string()))?
@@ -981,6 +1133,22 @@ impl PySimulator {
         if let Some((time, calls)) = controller_time {
             info.set_item("controller_time", time)?;
             info.set_item("controller_calls", calls)?;
+        }
+        if let Some(p) = &scenario {
+            info.set_item("scenario", p.display().to_string())?;
+            info.set_item("rate", rate.unwrap_or(1.0 / period))?;
+        }
+        if let Some(m) = &tracked.metrics {
+            let json = py.import("json")?;
+            let to_py = |v: String| json.call_method1("loads", (v,));
+            let metrics =
+                serde_json::to_string(m).map_err(|e| PyValueError::new_err(e.to_string()))?;
+            info.set_item("tracking", to_py(metrics)?)?;
+            let exceeded = match &thresholds {
+                Some(th) => thresholds_exceeded(m, th),
+                None => Vec::new(),
+            };
+            info.set_item("thresholds_exceeded", exceeded)?;
         }
         if !stop.completed() {
             let partial = (columns.clone(), values.clone(), info.clone())
@@ -999,41 +1167,6 @@ impl PySimulator {
             self.model.dof(),
             self.config.method.name()
         )
-    }
-}
-
-impl PySimulator {
-    /// Run a law with the lock released (see [`engine::track`]).
-    fn run_law(
-        &mut self,
-        py: Python<'_>,
-        law: &mut dyn engine::JointLaw,
-        t_end: f64,
-        period: f64,
-        dt: f64,
-        rows: &mut Vec<f64>,
-    ) -> PyResult<engine::Stop> {
-        let setup = engine::Setup {
-            model: &self.model,
-            config: &self.config,
-            motors_locked: self.motors_locked,
-        };
-        let (actuated, state) = (&self.actuated, &mut self.state);
-        py.allow_threads(move || {
-            engine::track(&setup, state, t_end, law, period, dt, actuated, rows)
-        })
-        .map_err(|e| PyValueError::new_err(e.to_string()))
-    }
-
-    fn joint_forces(&self, tau: Option<&Bound<'_, PyAny>>) -> PyResult<DVector<f64>> {
-        let helper = PyModel {
-            model: Arc::clone(&self.model),
-            id: 0,
-            actuated: self.actuated.clone(),
-            joint_coords: Vec::new(),
-            joint_names: self.joint_names.clone(),
-        };
-        helper.joint_forces(tau)
     }
 }
 

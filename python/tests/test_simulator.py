@@ -6,6 +6,17 @@ same); a PD loop on the paper robot without gravity drives the motors to their t
 `advance_to` in small steps matches one long `advance_to` to the integration tolerance;
 an exception or a NaN from the controller ends the run with `SimulationError`, the exception as
 its cause and the rows so far as its result.
+
+One integrator session runs across `advance_to` calls: a Python loop that calls the law and
+`advance_to` once per tick is the very run of `track` with the same law (same steps, same
+Jacobians, same numbers, bit for bit: a new tau is told to the integrator as a control tick is),
+with far fewer Jacobians than ticks; `reset` starts a new session (the same loop again gives the
+same numbers). Under constant torques, 1 ms advances give the trajectory of one `simulate` run
+to the integration tolerance (the advances end a step on every millisecond, the run does not).
+
+`track` with a tracking scenario file starts where `flexkane track` starts (static equilibrium
+at the initial angles), takes the file's duration, rate and output interval unless given, and
+reports the tracking metrics against the file's reference.
 """
 
 import threading
@@ -16,7 +27,7 @@ import pytest
 
 import flexkane
 
-from conftest import PAPER_FLEX, PAPER_URDF
+from conftest import PAPER_FLEX, PAPER_URDF, ROBOTS, UR5_FLEX, UR5_URDF
 
 
 @pytest.fixture(scope="module")
@@ -148,3 +159,153 @@ def test_the_lock_is_released_during_advance_to(paper):
         th.join()
     inside = [t for t in ticks if t0 + 0.02 < t < t1 - 0.02]
     assert t1 - t0 > 0.06 and len(inside) >= 5, (len(inside), t1 - t0)
+
+
+def pd_loop(sim, law, t_end, rate=1000.0):
+    """The control loop written in Python: the law, then `advance_to` the next tick."""
+    period = 1.0 / rate
+    q, v = sim.q, sim.v
+    for k in range(int(round(t_end * rate))):
+        sim.advance_to((k + 1) * period, law(k * period, q, v))
+        q, v = sim.q, sim.v
+    return q, v
+
+
+COUNTERS = ("accepted_steps", "rejected_steps", "f_evals", "jacobian_evals", "factorizations",
+            "newton_iterations")
+
+
+def test_a_python_loop_over_advance_to_is_one_session_equal_to_track(paper):
+    law = pd_law(paper, **GAINS)
+    loop = flexkane.Simulator(paper)
+    q, v = pd_loop(loop, law, 0.5)
+    tracked = flexkane.Simulator(paper)
+    tracked.track(0.5, flexkane.PD(**GAINS), rate=1000.0)
+    assert loop.t == tracked.t == 0.5
+    assert np.array_equal(q, tracked.q) and np.array_equal(v, tracked.v)
+    a, b = loop.stats, tracked.stats
+    assert {k: a[k] for k in COUNTERS} == {k: b[k] for k in COUNTERS}
+    # 500 calls: one Jacobian per call before the session was kept (a fresh integrator each
+    # time), far fewer now.
+    assert a["jacobian_evals"] < 500 / 4, a
+    # reset: a new session, the same numbers again.
+    loop.reset()
+    assert loop.stats["accepted_steps"] == 0
+    q2, v2 = pd_loop(loop, law, 0.5)
+    assert np.array_equal(q2, q) and np.array_equal(v2, v)
+    assert loop.stats == a
+
+
+def test_constant_tau_advances_give_the_simulate_trajectory(paper):
+    tau = {"joint1": 2e3}
+    per_joint = np.array([2e3, 0.0, 0.0])
+    cols = paper.coordinates + [c + "_dot" for c in paper.coordinates]
+    for settings, tol in ((dict(rtol=1e-6, atol=1e-8), 2e-5), (dict(rtol=1e-12, atol=1e-14), 2e-9)):
+        r = flexkane.simulate(PAPER_URDF, flex=PAPER_FLEX, t_end=0.2, dt=1e-3, set={"joint2": -0.3},
+                              tau=tau, **settings)
+        ref = np.column_stack([r[c] for c in cols])
+        sim = flexkane.Simulator(paper, **settings)
+        sim.reset(q={"joint2": -0.3})
+        rows = [np.concatenate([sim.q, sim.v])]
+        for k in range(1, 201):
+            sim.advance_to(k * 1e-3, per_joint)
+            rows.append(np.concatenate([sim.q, sim.v]))
+        got = np.array(rows)
+        # Relative to each column's largest value: 4.8e-6 at rtol 1e-6 (the tolerance), 7.6e-10
+        # at rtol 1e-12.
+        rel = (np.abs(got - ref) / np.abs(ref).max(axis=0)).max()
+        assert rel < tol, (settings, rel)
+        # The integrator was not restarted at every call.
+        assert sim.stats["jacobian_evals"] < 200, sim.stats
+
+
+def quintic(t, q0, q1, start, duration):
+    s = np.clip((t - start) / duration, 0.0, 1.0)
+    return q0 + (q1 - q0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+
+
+def gravity_pd(model):
+    """PD on the motors along track.yaml's reference, plus the rigid model's gravity torque."""
+    rigid = model.rigid_counterpart()
+    data = rigid.create_data()
+    zero = np.zeros(rigid.nq)
+    idx = np.array(model.actuated)
+    to = np.array([0.0, 0.4, -0.3])
+    kp, kd = np.array([1e6, 1e6, 2e5]), np.array([5e5, 5e5, 5e4])
+
+    def controller(t, q, v):
+        qm, vm = q[idx], v[idx]
+        ref = quintic(t, np.zeros(3), to, 0.5, 2.0)
+        return kp * (ref - qm) - kd * vm + flexkane.inverse_dynamics(rigid, data, qm, zero, zero)
+
+    return controller
+
+
+def test_track_with_a_scenario_file(paper, cli, tmp_path):
+    scenario = ROBOTS / "paper" / "track.yaml"
+    sim = flexkane.Simulator(paper)
+    sim.advance_to(0.3)  # the scenario starts the run again at t = 0
+    r = sim.track(scenario, gravity_pd(paper))
+    # track.yaml: 4 s, controller.rate 1000 Hz, output.dt 0.005 s.
+    assert len(r) == 801 and r.t[0] == 0.0 and r.t[-1] == pytest.approx(4.0)
+    assert sim.t == 4.0 and r.summary["ticks"] == 4000 and sim.stats["ticks"] == 4000
+    assert r.summary["rate"] == 1000.0 and r.summary["scenario"] == str(scenario)
+    # The start is the CLI's: at rest in static equilibrium at the initial angles.
+    out = tmp_path / "cli"
+    cli("track", scenario, "--t-end", "0.01", "--out", out, "--no-plots", "--quiet")
+    header = (out / "states.csv").read_text().splitlines()[:2]
+    names, first = header[0].split(","), np.array([float(x) for x in header[1].split(",")])
+    start = {n: first[names.index(n)] for n in paper.coordinates}
+    np.testing.assert_allclose([r[c][0] for c in paper.coordinates], list(start.values()),
+                               rtol=1e-12, atol=1e-15)
+    assert start["joint2.motor"] != 0.0
+    # Metrics against the file's reference, thresholds from the file (none exceeded here).
+    m = r.summary["tracking"]
+    assert m["joints"] == paper.joints and m["ticks"] == 4000 and m["qp_failures"] == 0
+    assert max(m["max_error"]) < 0.2 and m["motion_end"] == 2.5
+    assert r.summary["thresholds_exceeded"] == []
+    # Arguments override the file.
+    r2 = sim.track(scenario, gravity_pd(paper), t_end=0.5, rate=500.0, dt=0.01)
+    assert len(r2) == 51 and r2.summary["ticks"] == 250 and r2.summary["rate"] == 500.0
+    np.testing.assert_array_equal(r2.values[0], r.values[0])
+    # A scenario without tracking blocks: its start and duration, 1000 Hz by default.
+    r3 = sim.track(ROBOTS / "paper" / "fall.yaml", flexkane.PD(**GAINS), t_end=0.05)
+    assert r3.summary["ticks"] == 50 and "tracking" not in r3.summary
+
+
+def test_track_keeps_t_end_and_checks_its_arguments(paper, tmp_path):
+    sim = flexkane.Simulator(paper, gravity=(0, 0, 0))
+    a = sim.track(controller=flexkane.PD(**GAINS), t_end=0.05, rate=1000.0)
+    sim.reset()
+    b = sim.track(0.05, flexkane.PD(**GAINS))
+    assert np.array_equal(a.values, b.values) and len(a) == 51
+    with pytest.raises(TypeError, match="t_end given twice"):
+        sim.track(0.1, flexkane.PD(**GAINS), t_end=0.2)
+    with pytest.raises(TypeError, match="scenario file or t_end"):
+        sim.track(controller=flexkane.PD(**GAINS))
+    with pytest.raises(TypeError, match="controller is required"):
+        sim.track(0.1)
+    # The scenario's robot (coordinates) and its explicit gravity must be the Simulator's.
+    track_yaml = ROBOTS / "paper" / "track.yaml"
+    ur5 = flexkane.Simulator(flexkane.load(UR5_URDF, UR5_FLEX))
+    with pytest.raises(ValueError, match="coordinates"):
+        ur5.track(track_yaml, lambda t, q, v: np.zeros(6))
+    text = track_yaml.read_text().replace("robot: paper.urdf", f"robot: {PAPER_URDF}")
+    text = text.replace("flexibility: paper_flex.yaml", f"flexibility: {PAPER_FLEX}")
+    with_gravity = tmp_path / "gravity.yaml"
+    with_gravity.write_text(text + "gravity: [0, 0, -9.81]\n")
+    with pytest.raises(ValueError, match="gravity=") as info:
+        sim.track(with_gravity, flexkane.PD(**GAINS))
+    assert "gravity.yaml" in str(info.value)
+    assert flexkane.Simulator(paper).track(with_gravity, flexkane.PD(**GAINS), t_end=0.01)
+    # Blocks `flexkane track` does not run are rejected, not dropped.
+    locked = tmp_path / "locked.yaml"
+    locked.write_text(text + "inputs: { motors: locked }\n")
+    with pytest.raises(flexkane.LoadError, match="inputs.motors: locked"):
+        flexkane.Simulator(paper).track(locked, flexkane.PD(**GAINS))
+    continuous = tmp_path / "continuous.yaml"
+    continuous.write_text(text.replace("  rate: 1000.0\n", ""))
+    with pytest.raises(ValueError, match="continuous.yaml: controller.rate"):
+        flexkane.Simulator(paper).track(continuous, flexkane.PD(**GAINS))
+    r = flexkane.Simulator(paper).track(continuous, flexkane.PD(**GAINS), t_end=0.01, rate=200.0)
+    assert r.summary["ticks"] == 2
