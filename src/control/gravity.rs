@@ -20,22 +20,8 @@ pub fn gravity<'a>(
     data: &'a mut Data,
     q: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, DynamicsError> {
-    if !data.fits(model) {
-        return Err(DynamicsError::DataMismatch {
-            model: model.name.clone(),
-            model_bodies: model.bodies.len(),
-            model_dof: model.dof(),
-            data_bodies: data.bodies.len(),
-            data_dof: data.mass.nrows(),
-        });
-    }
-    if q.len() != model.dof() {
-        return Err(DynamicsError::Dimension {
-            what: "q",
-            got: q.len(),
-            expected: model.dof(),
-        });
-    }
+    kane::dynamics::check_data(model, data)?;
+    kane::dynamics::check(model, "q", q)?;
     // Zero speeds, borrowed from the workspace (the bias pass does not use `accel`).
     let mut v = std::mem::take(&mut data.accel);
     v.fill(0.0);

@@ -74,22 +74,33 @@ fn check_all(
     data: &Data,
     inputs: [(&'static str, &DVector<f64>); 3],
 ) -> Result<(), DynamicsError> {
-    if !data.fits(model) {
-        return Err(DynamicsError::DataMismatch {
-            model: model.name.clone(),
-            model_bodies: model.bodies.len(),
-            model_dof: model.dof(),
-            data_bodies: data.bodies.len(),
-            data_dof: data.mass.nrows(),
-        });
-    }
+    check_data(model, data)?;
     for (what, x) in inputs {
         check(model, what, x)?;
     }
     Ok(())
 }
 
-fn check(model: &Model, what: &'static str, x: &DVector<f64>) -> Result<(), DynamicsError> {
+/// [`DynamicsError::DataMismatch`] unless `data` was built for a model like `model`
+/// ([`Data::fits`]).
+pub(crate) fn check_data(model: &Model, data: &Data) -> Result<(), DynamicsError> {
+    if data.fits(model) {
+        return Ok(());
+    }
+    Err(DynamicsError::DataMismatch {
+        model: model.name.clone(),
+        model_bodies: model.bodies.len(),
+        model_dof: model.dof(),
+        data_bodies: data.bodies.len(),
+        data_dof: data.mass.nrows(),
+    })
+}
+
+pub(crate) fn check(
+    model: &Model,
+    what: &'static str,
+    x: &DVector<f64>,
+) -> Result<(), DynamicsError> {
     if x.len() == model.dof() {
         Ok(())
     } else {

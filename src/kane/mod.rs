@@ -7,7 +7,7 @@
 mod beam;
 mod composite;
 mod data;
-mod dynamics;
+pub(crate) mod dynamics;
 mod energy;
 mod linearize;
 mod rnea;
