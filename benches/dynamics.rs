@@ -206,6 +206,63 @@ fn bench(c: &mut Criterion) {
         });
     }
     group.finish();
+    // The same chains and the paper robot, composite mass matrix + Cholesky vs the flexible
+    // articulated-body algorithm (`kane::forward_dynamics_aba`).
+    let mut group = c.benchmark_group("forward_dynamics_aba");
+    let mut models: Vec<(String, Model)> = [2, 6, 12, 24, 48]
+        .into_iter()
+        .map(|n| (format!("chain/{n}"), chain(n)))
+        .collect();
+    models.push(("paper".into(), paper()));
+    models.push((
+        "paper_files".into(),
+        load(
+            "robots/paper/paper.urdf",
+            Some("robots/paper/paper_flex.yaml"),
+        ),
+    ));
+    for (name, model) in &models {
+        let mut data = Data::new(model);
+        let mut aba = kane::AbaData::new(model);
+        let (q, v, tau) = state(model);
+        group.bench_function(BenchmarkId::new("composite", name), |b| {
+            b.iter(|| {
+                kane::forward_dynamics(
+                    model,
+                    &mut data,
+                    black_box(&q),
+                    black_box(&v),
+                    black_box(&tau),
+                )
+                .unwrap();
+            })
+        });
+        group.bench_function(BenchmarkId::new("aba", name), |b| {
+            b.iter(|| {
+                kane::forward_dynamics_aba(
+                    model,
+                    &mut data,
+                    &mut aba,
+                    black_box(&q),
+                    black_box(&v),
+                    black_box(&tau),
+                )
+                .unwrap();
+            })
+        });
+        group.bench_function(BenchmarkId::new("rhs_only", name), |b| {
+            b.iter(|| {
+                kane::generalized_forces(
+                    model,
+                    &mut data,
+                    black_box(&q),
+                    black_box(&v),
+                    black_box(&tau),
+                );
+            })
+        });
+    }
+    group.finish();
 }
 
 criterion_group!(benches, bench);

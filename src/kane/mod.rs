@@ -4,6 +4,7 @@
 //! State: `q` (coordinates, [`crate::model::CoordinateLayout`] order) and `v = q̇` (the paper's
 //! generalized speeds, eqs. 7–9), both of length [`crate::Model::dof`].
 
+mod aba;
 mod beam;
 mod composite;
 mod data;
@@ -13,6 +14,7 @@ mod linearize;
 mod rnea;
 pub mod so3;
 
+pub use aba::{forward_dynamics_aba, forward_dynamics_aba_prescribed, AbaData};
 pub use data::{BodyKinematics, Data};
 pub use dynamics::{
     bias_forces, forward_dynamics, forward_dynamics_prescribed, forward_kinematics,

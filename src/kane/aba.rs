@@ -1,0 +1,581 @@
+//! Forward dynamics in `O(N)`: a flexible articulated-body algorithm used as an `M⁻¹` operator.
+//!
+//! [`forward_dynamics_aba`] returns the same accelerations as [`super::forward_dynamics`] without
+//! forming the mass matrix: the right-hand side `f = τ − c − k` comes from the same recursive pass
+//! ([`super::generalized_forces`]), and `ẍ = M⁻¹·f` from Featherstone's articulated-body
+//! algorithm run at zero velocity (R. Featherstone, *Rigid Body Dynamics Algorithms*, Springer
+//! 2008, ch. 7), extended to the modal coordinates of flexible links as in the spatial-operator
+//! formulation of Jain and Rodriguez (A. Jain, G. Rodriguez, "Recursive flexible multibody system
+//! dynamics using spatial operators", *J. Guidance, Control, and Dynamics* 15(6), 1992; A. Jain,
+//! *Robot and Multibody Dynamics*, Springer 2011, ch. 19–20).
+//!
+//! Structure used. The composite path builds `M = Σ_i J̃_iᵀ M_i J̃_i + rotors`, where
+//! `y_i = J̃_i ẋ = (v_i, ω_i, ė_i)` are body `i`'s own speeds (origin velocity and angular
+//! velocity in the body frame, and its own modal rates) and `M_i` its `(6 + m_i)²` generalized
+//! mass (see `composite.rs`). Those speeds obey the tree recursion
+//!
+//! ```text
+//! y_i = X_i y_p + H_i z_i,    X_i = ┌ Φ_i ┐   (6 + m_i) × (6 + m_p),   H_i = ┌ s_i  0 ┐
+//!                                   └  0  ┘                                   └  0   1 ┘
+//! ```
+//!
+//! with `z_i = (θ̇_i, ė_i)` the body's local coordinates (joint rate if any, own modes) and `Φ_i`
+//! the `6 × (6 + m_p)` map of the parent's speeds onto the child frame's, including the partials
+//! of the joint origin with respect to the parent's modes (second-order foreshortening and twist
+//! included: the same `att`, `att_w` as the Jacobians of the composite path). `ẍ = M⁻¹ f`
+//! minimizes `½ ẍᵀMẍ − fᵀẍ`, i.e. `Σ_i ½ ÿ_iᵀ M_i ÿ_i + ½ I_r θ̈² − fᵀẍ` under that recursion;
+//! eliminating the leaves first gives the inward pass
+//!
+//! ```text
+//! P_i = M_i + Σ_c Φ_cᵀ Pa_c Φ_c,        b_i = Σ_c Φ_cᵀ ba_c
+//! D_i = H_iᵀ P_i H_i + rotor,            u_i = f_{z_i} − H_iᵀ b_i
+//! Pa_i = [P_i − P_i H_i D_i⁻¹ H_iᵀ P_i]₆ₓ₆,   ba_i = [b_i + P_i H_i D_i⁻¹ u_i]₆
+//! ```
+//!
+//! (only the 6 × 6 block is passed on: `X_i` has no modal rows), and the outward pass from the
+//! fixed root (`ÿ_0 = 0`): `a_i = Φ_i ÿ_p`, `z̈_i = D_i⁻¹ (u_i − [P_i H_i]₆ᵀ a_i)`,
+//! `ÿ_i = (a_i, 0) + H_i z̈_i`. `D_i` is `(1 + m_i)²`, factored by a small dense Cholesky, so the
+//! cost is `O(Σ_i (6 + m_i)³)`: linear in the number of bodies.
+//!
+//! A flexible joint's motor coordinate is decoupled in `M` (only its reflected rotor inertia on
+//! the diagonal): `ẍ_motor = f_motor / I`. A rigid drive's reflected rotor inertia adds to its
+//! joint entry of `D_i`.
+//!
+//! Prescribed coordinates ([`forward_dynamics_aba_prescribed`]): a prescribed local coordinate
+//! is not eliminated; its known acceleration shifts the body's speed by `c_i = H_p z̈_p`, which
+//! enters as the bias `b_i + P_i c_i`; the drive force it needs is
+//! `H_pᵀ(P_i ÿ_i + b_i) + rotor·z̈_p − f_p` (the residual of its row of `M·ẍ = f`).
+//!
+//! No heap allocation per call: every work array lives in [`AbaData`], built once per model.
+
+use nalgebra::{DMatrix, DVector, Matrix6, Vector3, Vector6};
+
+use flexkane_integrators::linalg::{cholesky_leading_in_place, cholesky_solve_leading};
+
+use super::data::Data;
+use super::dynamics::{generalized_forces, DynamicsError};
+use crate::model::{JointKind, Model};
+
+/// Work arrays of the articulated-body algorithm for one model ([`forward_dynamics_aba`]).
+/// Build once with [`AbaData::new`] and reuse.
+#[derive(Clone, Debug)]
+pub struct AbaData {
+    dof: usize,
+    bodies: Vec<AbaBody>,
+    /// Motor coordinates of flexible joints and their reflected rotor inertias.
+    motors: Vec<(usize, f64)>,
+    /// Per coordinate: prescribed in the current call.
+    prescribed: Vec<bool>,
+}
+
+#[derive(Clone, Debug)]
+struct AbaBody {
+    parent: usize,
+    /// Own modes and the parent's modes.
+    nm: usize,
+    np: usize,
+    /// Joint coordinate, motion subspace `s` (linear, angular; body frame), rotor inertia on it.
+    joint: Option<(usize, Vector6<f64>, f64)>,
+    /// Global index of each local coordinate (joint first, then own modes).
+    coords: Vec<usize>,
+    /// Local indices free / prescribed in this call.
+    free: Vec<usize>,
+    pres: Vec<usize>,
+    /// Articulated inertia `(6 + nm)²` and bias of the body's own speeds.
+    p: DMatrix<f64>,
+    b: DVector<f64>,
+    /// Bias shifted by the prescribed accelerations: `b + P c`.
+    bs: DVector<f64>,
+    /// Speed shift of the prescribed local accelerations `c = H_p z̈_p`.
+    c: DVector<f64>,
+    /// `D` over the free local coordinates (leading block), then its Cholesky factor.
+    d: DMatrix<f64>,
+    /// Top 6 rows of `P H_f` (6 × nf, leading columns).
+    pht: DMatrix<f64>,
+    /// `D⁻¹ [P H_f]₆ᵀ` (nf × 6, leading rows; stride nz).
+    x: DMatrix<f64>,
+    /// `u` then `D⁻¹ u` (leading nf entries).
+    y: DVector<f64>,
+    /// Scratch column `P H_j` (6 + nm).
+    col: DVector<f64>,
+    /// Parent-speed map `Φ` (6 × (6 + np)) and `Pa Φ`.
+    phi: DMatrix<f64>,
+    t: DMatrix<f64>,
+    /// Articulated inertia and bias passed to the parent.
+    pa: Matrix6<f64>,
+    ba: Vector6<f64>,
+    /// Accelerations `ÿ` of the body's own speeds (6 + nm).
+    acc: DVector<f64>,
+}
+
+impl AbaData {
+    /// Allocate the work arrays for `model`.
+    pub fn new(model: &Model) -> AbaData {
+        let mut motors = Vec::new();
+        let bodies = model
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(i, body)| {
+                let parent = body.parent.unwrap_or(0);
+                let (ms, nm) = if i == 0 { (0, 0) } else { body.mode_coords };
+                let np = if i == 0 {
+                    0
+                } else {
+                    model.bodies[parent].mode_coords.1
+                };
+                let joint = body.joint.as_ref().and_then(|j| {
+                    let ir = j.drive.reflected_inertia();
+                    if let Some(mc) = body.motor_coord {
+                        motors.push((mc, ir));
+                    }
+                    let jc = body.joint_coord?;
+                    let a = j.axis.into_inner();
+                    let s = match j.kind {
+                        JointKind::Prismatic => Vector6::new(a.x, a.y, a.z, 0.0, 0.0, 0.0),
+                        JointKind::Fixed => return None,
+                        JointKind::Revolute | JointKind::Continuous => {
+                            Vector6::new(0.0, 0.0, 0.0, a.x, a.y, a.z)
+                        }
+                    };
+                    let rotor = if body.motor_coord.is_none() { ir } else { 0.0 };
+                    Some((jc, s, rotor))
+                });
+                let coords: Vec<usize> = joint
+                    .iter()
+                    .map(|(jc, _, _)| *jc)
+                    .chain(ms..ms + nm)
+                    .collect();
+                let nz = coords.len();
+                let n6 = 6 + nm;
+                AbaBody {
+                    parent,
+                    nm,
+                    np,
+                    joint,
+                    free: Vec::with_capacity(nz),
+                    pres: Vec::with_capacity(nz),
+                    coords,
+                    p: DMatrix::zeros(n6, n6),
+                    b: DVector::zeros(n6),
+                    bs: DVector::zeros(n6),
+                    c: DVector::zeros(n6),
+                    d: DMatrix::zeros(nz.max(1), nz.max(1)),
+                    pht: DMatrix::zeros(6, nz.max(1)),
+                    x: DMatrix::zeros(nz.max(1), 6),
+                    y: DVector::zeros(nz.max(1)),
+                    col: DVector::zeros(n6),
+                    phi: DMatrix::zeros(6, 6 + np),
+                    t: DMatrix::zeros(6, 6 + np),
+                    pa: Matrix6::zeros(),
+                    ba: Vector6::zeros(),
+                    acc: DVector::zeros(n6),
+                }
+            })
+            .collect();
+        AbaData {
+            dof: model.dof(),
+            bodies,
+            motors,
+            prescribed: vec![false; model.dof()],
+        }
+    }
+}
+
+/// Forward dynamics by the flexible articulated-body algorithm: the accelerations of
+/// [`super::forward_dynamics`] (to rounding) in `O(N)` for `N` bodies, into `data.accel`
+/// (`data.force` and `data.bias` are filled too; `data.mass` and `data.chol` are not touched).
+/// No heap allocation.
+pub fn forward_dynamics_aba<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    aba: &mut AbaData,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    tau: &DVector<f64>,
+) -> Result<&'a DVector<f64>, DynamicsError> {
+    forward_dynamics_aba_prescribed(model, data, aba, q, v, tau, &[])
+}
+
+/// [`super::forward_dynamics_prescribed`] by the articulated-body algorithm: `prescribed` lists
+/// `(coordinate index, acceleration)` (joint, motor or modal coordinates); `data.accel` gets all
+/// accelerations and `data.drive` the generalized force each prescribed coordinate needs on top
+/// of `tau` (0 on free coordinates). No heap allocation.
+pub fn forward_dynamics_aba_prescribed<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    aba: &mut AbaData,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    tau: &DVector<f64>,
+    prescribed: &[(usize, f64)],
+) -> Result<&'a DVector<f64>, DynamicsError> {
+    let n = model.dof();
+    for (what, x) in [("q", q), ("v", v), ("tau", tau)] {
+        if x.len() != n {
+            return Err(DynamicsError::Dimension {
+                what,
+                got: x.len(),
+                expected: n,
+            });
+        }
+    }
+    if aba.dof != n || aba.bodies.len() != model.bodies.len() {
+        return Err(DynamicsError::Dimension {
+            what: "AbaData (built for another model)",
+            got: aba.dof,
+            expected: n,
+        });
+    }
+    if let Some(&(bad, _)) = prescribed.iter().find(|(c, _)| *c >= n) {
+        return Err(DynamicsError::Dimension {
+            what: "prescribed coordinate index",
+            got: bad,
+            expected: n,
+        });
+    }
+    // Right-hand side f = τ − c − k (positions, one recursive pass, elastic forces).
+    generalized_forces(model, data, q, v, tau);
+    aba.prescribed.fill(false);
+    data.accel.fill(0.0);
+    data.drive.fill(0.0);
+    for &(c, a) in prescribed {
+        aba.prescribed[c] = true;
+        data.accel[c] = a;
+    }
+    // Decoupled motor coordinates.
+    for &(mc, ir) in &aba.motors {
+        if aba.prescribed[mc] {
+            data.drive[mc] = ir * data.accel[mc] - data.force[mc];
+        } else if !(ir > 0.0) || !ir.is_finite() {
+            return Err(not_pd(model, mc, ir));
+        } else {
+            data.accel[mc] = data.force[mc] / ir;
+        }
+    }
+    let nb = model.bodies.len();
+    // Body masses and parent maps.
+    for i in 1..nb {
+        init_body(model, data, &mut aba.bodies[i], i);
+    }
+    // Inward: articulated inertias, eliminating each body's free local coordinates.
+    for i in (1..nb).rev() {
+        eliminate(model, data, &aba.prescribed, &mut aba.bodies[i])?;
+        let parent = aba.bodies[i].parent;
+        if parent > 0 {
+            let (head, tail) = aba.bodies.split_at_mut(i);
+            propagate_inward(&mut tail[0], &mut head[parent]);
+        }
+    }
+    // Outward: accelerations from the fixed root.
+    for i in 1..nb {
+        let parent = aba.bodies[i].parent;
+        let (head, tail) = aba.bodies.split_at_mut(i);
+        let body = &mut tail[0];
+        let mut a6 = Vector6::zeros();
+        if parent > 0 {
+            let pacc = &head[parent].acc;
+            for r in 0..6 {
+                let mut s = 0.0;
+                for k in 0..6 + body.np {
+                    s += body.phi[(r, k)] * pacc[k];
+                }
+                a6[r] = s;
+            }
+        }
+        accelerate(data, body, &a6);
+    }
+    Ok(&data.accel)
+}
+
+fn not_pd(model: &Model, index: usize, pivot: f64) -> DynamicsError {
+    DynamicsError::NotPositiveDefinite {
+        index,
+        name: model.coordinates.names[index].clone(),
+        pivot,
+    }
+}
+
+/// `P = M_i` (the body's generalized mass, as `composite::assemble` uses it), `b = 0`, and the
+/// parent-speed map `Φ` (as `composite::jacobians`).
+fn init_body(model: &Model, data: &Data, ab: &mut AbaBody, i: usize) {
+    let nm = ab.nm;
+    let (m, mc, io) = data.rigid[i];
+    let fs = data.flex[i].as_ref().filter(|_| nm > 0);
+    let (s, istar) = fs.map_or((mc, io), |f| (f.s, f.istar));
+    let p = &mut ab.p;
+    p.fill(0.0);
+    for r in 0..3 {
+        p[(r, r)] = m;
+        for c in 0..3 {
+            p[(3 + r, 3 + c)] = istar[(r, c)];
+        }
+    }
+    // Linear momentum m v − S×ω, angular S×v + I*ω.
+    let sx = super::so3::skew(&s);
+    for r in 0..3 {
+        for c in 0..3 {
+            p[(r, 3 + c)] = -sx[(r, c)];
+            p[(3 + r, c)] = sx[(r, c)];
+        }
+    }
+    if let Some(f) = fs {
+        for k in 0..nm {
+            for r in 0..3 {
+                p[(r, 6 + k)] = f.et[k][r];
+                p[(6 + k, r)] = f.et[k][r];
+                p[(3 + r, 6 + k)] = f.hk[k][r];
+                p[(6 + k, 3 + r)] = f.hk[k][r];
+            }
+            for j in 0..nm {
+                p[(6 + j, 6 + k)] = f.r[(j, k)];
+            }
+        }
+    }
+    ab.b.fill(0.0);
+    // Φ: v_c = Rᵀ(v_p + ω_p × p) + Σ_k Rᵀ(d_k + w_k × slide) ė_k, ω_c = Rᵀ ω_p + Σ_k Rᵀ w_k ė_k.
+    let kb = &data.bodies[i];
+    let rt = kb.rot.transpose();
+    let rpx = -(rt * super::so3::skew(&kb.pos));
+    let phi = &mut ab.phi;
+    phi.fill(0.0);
+    for r in 0..3 {
+        for c in 0..3 {
+            phi[(r, c)] = rt[(r, c)];
+            phi[(r, 3 + c)] = rpx[(r, c)];
+            phi[(3 + r, 3 + c)] = rt[(r, c)];
+        }
+    }
+    let na = model.bodies[i].attachment.len().min(ab.np);
+    for k in 0..na {
+        let wr = data.att_w[i][k];
+        let v: Vector3<f64> = rt * (data.att[i][k] + wr.cross(&kb.slide));
+        let w: Vector3<f64> = rt * wr;
+        for r in 0..3 {
+            phi[(r, 6 + k)] = v[r];
+            phi[(3 + r, 6 + k)] = w[r];
+        }
+    }
+}
+
+/// `P H_j` for local coordinate `j` into `ab.col`.
+fn p_h(ab: &mut AbaBody, j: usize) {
+    let n6 = 6 + ab.nm;
+    match (j, ab.joint) {
+        (0, Some((_, s, _))) => {
+            for r in 0..n6 {
+                let mut x = 0.0;
+                for k in 0..6 {
+                    x += ab.p[(r, k)] * s[k];
+                }
+                ab.col[r] = x;
+            }
+        }
+        _ => {
+            let k = 6 + j - usize::from(ab.joint.is_some());
+            for r in 0..n6 {
+                ab.col[r] = ab.p[(r, k)];
+            }
+        }
+    }
+}
+
+/// `H_jᵀ g` for local coordinate `j`.
+fn h_t(ab: &AbaBody, j: usize, g: &DVector<f64>) -> f64 {
+    match (j, ab.joint) {
+        (0, Some((_, s, _))) => (0..6).map(|k| s[k] * g[k]).sum(),
+        _ => g[6 + j - usize::from(ab.joint.is_some())],
+    }
+}
+
+/// Rotor inertia on local coordinate `j`.
+fn rotor(ab: &AbaBody, j: usize) -> f64 {
+    match (j, ab.joint) {
+        (0, Some((_, _, ir))) => ir,
+        _ => 0.0,
+    }
+}
+
+/// Eliminate body `ab`'s free local coordinates: `D`, its factor, `X = D⁻¹[PH]₆ᵀ`, `D⁻¹u`, and
+/// the articulated inertia `Pa` and bias `ba` passed to the parent.
+fn eliminate(
+    model: &Model,
+    data: &Data,
+    prescribed: &[bool],
+    ab: &mut AbaBody,
+) -> Result<(), DynamicsError> {
+    let n6 = 6 + ab.nm;
+    ab.free.clear();
+    ab.pres.clear();
+    for (j, &g) in ab.coords.iter().enumerate() {
+        if prescribed[g] {
+            ab.pres.push(j);
+        } else {
+            ab.free.push(j);
+        }
+    }
+    // Prescribed shift c = H_p z̈_p and the shifted bias b + P c.
+    ab.bs.copy_from(&ab.b);
+    if !ab.pres.is_empty() {
+        ab.c.fill(0.0);
+        for &j in &ab.pres {
+            let a = data.accel[ab.coords[j]];
+            match (j, ab.joint) {
+                (0, Some((_, s, _))) => {
+                    for r in 0..6 {
+                        ab.c[r] += s[r] * a;
+                    }
+                }
+                _ => ab.c[6 + j - usize::from(ab.joint.is_some())] += a,
+            }
+        }
+        for r in 0..n6 {
+            let mut x = 0.0;
+            for k in 0..n6 {
+                x += ab.p[(r, k)] * ab.c[k];
+            }
+            ab.bs[r] += x;
+        }
+    }
+    let nf = ab.free.len();
+    for fb in 0..nf {
+        let jb = ab.free[fb];
+        p_h(ab, jb);
+        for r in 0..6 {
+            ab.pht[(r, fb)] = ab.col[r];
+        }
+        for fa in fb..nf {
+            let ja = ab.free[fa];
+            let x = h_t(ab, ja, &ab.col);
+            ab.d[(fa, fb)] = x;
+        }
+        ab.d[(fb, fb)] += rotor(ab, jb);
+        let g = ab.coords[jb];
+        ab.y[fb] = data.force[g] - h_t(ab, jb, &ab.bs);
+    }
+    // Upper triangle (the factorization reads the lower one; keep D symmetric for clarity).
+    for fb in 0..nf {
+        for fa in fb + 1..nf {
+            ab.d[(fb, fa)] = ab.d[(fa, fb)];
+        }
+    }
+    let mut pa = Matrix6::zeros();
+    let mut ba = Vector6::zeros();
+    for r in 0..6 {
+        ba[r] = ab.bs[r];
+        for c in 0..6 {
+            pa[(r, c)] = ab.p[(r, c)];
+        }
+    }
+    if nf > 0 {
+        cholesky_leading_in_place(&mut ab.d, nf)
+            .map_err(|(j, pivot)| not_pd(model, ab.coords[ab.free[j]], pivot))?;
+        let stride = ab.x.nrows();
+        for c in 0..6 {
+            for f in 0..nf {
+                ab.x[(f, c)] = ab.pht[(c, f)];
+            }
+            cholesky_solve_leading(&ab.d, &mut ab.x.as_mut_slice()[c * stride..c * stride + nf]);
+        }
+        cholesky_solve_leading(&ab.d, &mut ab.y.as_mut_slice()[..nf]);
+        for r in 0..6 {
+            let mut x = 0.0;
+            for f in 0..nf {
+                x += ab.pht[(r, f)] * ab.y[f];
+            }
+            ba[r] += x;
+            for c in r..6 {
+                let mut x = 0.0;
+                for f in 0..nf {
+                    x += ab.pht[(r, f)] * ab.x[(f, c)];
+                }
+                pa[(r, c)] -= x;
+            }
+        }
+        for r in 0..6 {
+            for c in 0..r {
+                pa[(r, c)] = pa[(c, r)];
+            }
+        }
+    }
+    ab.pa = pa;
+    ab.ba = ba;
+    Ok(())
+}
+
+/// `P_p += Φᵀ Pa Φ`, `b_p += Φᵀ ba`.
+fn propagate_inward(child: &mut AbaBody, parent: &mut AbaBody) {
+    let w = 6 + child.np;
+    for c in 0..w {
+        for r in 0..6 {
+            let mut x = 0.0;
+            for k in 0..6 {
+                x += child.pa[(r, k)] * child.phi[(k, c)];
+            }
+            child.t[(r, c)] = x;
+        }
+    }
+    for c in 0..w {
+        let mut x = 0.0;
+        for k in 0..6 {
+            x += child.phi[(k, c)] * child.ba[k];
+        }
+        parent.b[c] += x;
+        for r in 0..=c {
+            let mut x = 0.0;
+            for k in 0..6 {
+                x += child.phi[(k, r)] * child.t[(k, c)];
+            }
+            parent.p[(r, c)] += x;
+            if r != c {
+                parent.p[(c, r)] += x;
+            }
+        }
+    }
+}
+
+/// Outward step of one body given `a = Φ ÿ_p`: its free local accelerations, its speed
+/// accelerations `ÿ`, and the drive forces of its prescribed coordinates.
+fn accelerate(data: &mut Data, ab: &mut AbaBody, a6: &Vector6<f64>) {
+    let n6 = 6 + ab.nm;
+    ab.acc.fill(0.0);
+    for r in 0..6 {
+        ab.acc[r] = a6[r];
+    }
+    if !ab.pres.is_empty() {
+        for r in 0..n6 {
+            ab.acc[r] += ab.c[r];
+        }
+    }
+    for f in 0..ab.free.len() {
+        let mut z = ab.y[f];
+        for r in 0..6 {
+            z -= ab.x[(f, r)] * a6[r];
+        }
+        let j = ab.free[f];
+        data.accel[ab.coords[j]] = z;
+        match (j, ab.joint) {
+            (0, Some((_, s, _))) => {
+                for r in 0..6 {
+                    ab.acc[r] += s[r] * z;
+                }
+            }
+            _ => ab.acc[6 + j - usize::from(ab.joint.is_some())] += z,
+        }
+    }
+    if !ab.pres.is_empty() {
+        // Residual of the prescribed rows: H_pᵀ(P ÿ + b) + rotor·z̈_p − f_p.
+        for r in 0..n6 {
+            let mut x = ab.b[r];
+            for k in 0..n6 {
+                x += ab.p[(r, k)] * ab.acc[k];
+            }
+            ab.col[r] = x;
+        }
+        for pi in 0..ab.pres.len() {
+            let j = ab.pres[pi];
+            let g = ab.coords[j];
+            data.drive[g] = h_t(ab, j, &ab.col) + rotor(ab, j) * data.accel[g] - data.force[g];
+        }
+    }
+}
