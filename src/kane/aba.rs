@@ -90,17 +90,17 @@ struct AbaBody {
     c: DVector<f64>,
     /// `D` over the free local coordinates (leading block), then its Cholesky factor.
     d: DMatrix<f64>,
-    /// Top 6 rows of `P H_f` (6 × nf, leading columns).
-    pht: DMatrix<f64>,
-    /// `D⁻¹ [P H_f]₆ᵀ` (nf × 6, leading rows; stride nz).
-    x: DMatrix<f64>,
+    /// Top 6 rows of `P H_f`, one 6-vector per free local coordinate.
+    pht: Vec<Vector6<f64>>,
+    /// Rows of `D⁻¹ [P H_f]₆ᵀ`, one per free local coordinate.
+    x: Vec<Vector6<f64>>,
     /// `u` then `D⁻¹ u` (leading nf entries).
     y: DVector<f64>,
     /// Scratch column `P H_j` (6 + nm).
     col: DVector<f64>,
-    /// Parent-speed map `Φ` (6 × (6 + np)) and `Pa Φ`.
-    phi: DMatrix<f64>,
-    t: DMatrix<f64>,
+    /// Columns of the parent-speed map `Φ` (6 × (6 + np)) and of `Pa Φ`.
+    phi: Vec<Vector6<f64>>,
+    t: Vec<Vector6<f64>>,
     /// Articulated inertia and bias passed to the parent.
     pa: Matrix6<f64>,
     ba: Vector6<f64>,
@@ -161,12 +161,12 @@ impl AbaData {
                     bs: DVector::zeros(n6),
                     c: DVector::zeros(n6),
                     d: DMatrix::zeros(nz.max(1), nz.max(1)),
-                    pht: DMatrix::zeros(6, nz.max(1)),
-                    x: DMatrix::zeros(nz.max(1), 6),
+                    pht: vec![Vector6::zeros(); nz],
+                    x: vec![Vector6::zeros(); nz],
                     y: DVector::zeros(nz.max(1)),
                     col: DVector::zeros(n6),
-                    phi: DMatrix::zeros(6, 6 + np),
-                    t: DMatrix::zeros(6, 6 + np),
+                    phi: vec![Vector6::zeros(); 6 + np],
+                    t: vec![Vector6::zeros(); 6 + np],
                     pa: Matrix6::zeros(),
                     ba: Vector6::zeros(),
                     acc: DVector::zeros(n6),
@@ -275,12 +275,8 @@ pub fn forward_dynamics_aba_prescribed<'a>(
         let mut a6 = Vector6::zeros();
         if parent > 0 {
             let pacc = &head[parent].acc;
-            for r in 0..6 {
-                let mut s = 0.0;
-                for k in 0..6 + body.np {
-                    s += body.phi[(r, k)] * pacc[k];
-                }
-                a6[r] = s;
+            for (k, col) in body.phi.iter().enumerate() {
+                a6 += col * pacc[k];
             }
         }
         accelerate(data, body, &a6);
@@ -338,23 +334,22 @@ fn init_body(model: &Model, data: &Data, ab: &mut AbaBody, i: usize) {
     let rt = kb.rot.transpose();
     let rpx = -(rt * super::so3::skew(&kb.pos));
     let phi = &mut ab.phi;
-    phi.fill(0.0);
-    for r in 0..3 {
-        for c in 0..3 {
-            phi[(r, c)] = rt[(r, c)];
-            phi[(r, 3 + c)] = rpx[(r, c)];
-            phi[(3 + r, 3 + c)] = rt[(r, c)];
-        }
+    for c in 0..3 {
+        let r = rt.column(c);
+        phi[c] = Vector6::new(r[0], r[1], r[2], 0.0, 0.0, 0.0);
+        let a = rpx.column(c);
+        phi[3 + c] = Vector6::new(a[0], a[1], a[2], r[0], r[1], r[2]);
     }
     let na = model.bodies[i].attachment.len().min(ab.np);
-    for k in 0..na {
-        let wr = data.att_w[i][k];
-        let v: Vector3<f64> = rt * (data.att[i][k] + wr.cross(&kb.slide));
-        let w: Vector3<f64> = rt * wr;
-        for r in 0..3 {
-            phi[(r, 6 + k)] = v[r];
-            phi[(3 + r, 6 + k)] = w[r];
-        }
+    for k in 0..ab.np {
+        phi[6 + k] = if k < na {
+            let wr = data.att_w[i][k];
+            let v: Vector3<f64> = rt * (data.att[i][k] + wr.cross(&kb.slide));
+            let w: Vector3<f64> = rt * wr;
+            Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
+        } else {
+            Vector6::zeros()
+        };
     }
 }
 
@@ -441,9 +436,7 @@ fn eliminate(
     for fb in 0..nf {
         let jb = ab.free[fb];
         p_h(ab, jb);
-        for r in 0..6 {
-            ab.pht[(r, fb)] = ab.col[r];
-        }
+        ab.pht[fb] = Vector6::from_column_slice(&ab.col.as_slice()[..6]);
         for fa in fb..nf {
             let ja = ab.free[fa];
             let x = h_t(ab, ja, &ab.col);
@@ -470,31 +463,34 @@ fn eliminate(
     if nf > 0 {
         cholesky_leading_in_place(&mut ab.d, nf)
             .map_err(|(j, pivot)| not_pd(model, ab.coords[ab.free[j]], pivot))?;
-        let stride = ab.x.nrows();
-        for c in 0..6 {
-            for f in 0..nf {
-                ab.x[(f, c)] = ab.pht[(c, f)];
-            }
-            cholesky_solve_leading(&ab.d, &mut ab.x.as_mut_slice()[c * stride..c * stride + nf]);
-        }
         cholesky_solve_leading(&ab.d, &mut ab.y.as_mut_slice()[..nf]);
-        for r in 0..6 {
-            let mut x = 0.0;
-            for f in 0..nf {
-                x += ab.pht[(r, f)] * ab.y[f];
+        // X = D⁻¹ [P H_f]₆ᵀ: the two triangular solves with 6-vector entries.
+        let stride = ab.d.nrows();
+        let l = ab.d.as_slice();
+        for f in 0..nf {
+            let mut x = ab.pht[f];
+            for k in 0..f {
+                x -= ab.x[k] * l[f + k * stride];
             }
-            ba[r] += x;
-            for c in r..6 {
-                let mut x = 0.0;
-                for f in 0..nf {
-                    x += ab.pht[(r, f)] * ab.x[(f, c)];
-                }
-                pa[(r, c)] -= x;
-            }
+            ab.x[f] = x / l[f + f * stride];
         }
+        for f in (0..nf).rev() {
+            let mut x = ab.x[f];
+            for k in f + 1..nf {
+                x -= ab.x[k] * l[k + f * stride];
+            }
+            ab.x[f] = x / l[f + f * stride];
+        }
+        for f in 0..nf {
+            ba += ab.pht[f] * ab.y[f];
+            pa -= ab.pht[f] * ab.x[f].transpose();
+        }
+        // Symmetric to rounding; make it exact.
         for r in 0..6 {
             for c in 0..r {
-                pa[(r, c)] = pa[(c, r)];
+                let m = 0.5 * (pa[(r, c)] + pa[(c, r)]);
+                pa[(r, c)] = m;
+                pa[(c, r)] = m;
             }
         }
     }
@@ -507,30 +503,19 @@ fn eliminate(
 fn propagate_inward(child: &mut AbaBody, parent: &mut AbaBody) {
     let w = 6 + child.np;
     for c in 0..w {
-        for r in 0..6 {
-            let mut x = 0.0;
-            for k in 0..6 {
-                x += child.pa[(r, k)] * child.phi[(k, c)];
-            }
-            child.t[(r, c)] = x;
-        }
+        child.t[c] = child.pa * child.phi[c];
     }
+    let n = parent.p.nrows();
+    let p = parent.p.as_mut_slice();
     for c in 0..w {
-        let mut x = 0.0;
-        for k in 0..6 {
-            x += child.phi[(k, c)] * child.ba[k];
+        parent.b[c] += child.phi[c].dot(&child.ba);
+        let tc = &child.t[c];
+        for r in 0..c {
+            let x = child.phi[r].dot(tc);
+            p[r + c * n] += x;
+            p[c + r * n] += x;
         }
-        parent.b[c] += x;
-        for r in 0..=c {
-            let mut x = 0.0;
-            for k in 0..6 {
-                x += child.phi[(k, r)] * child.t[(k, c)];
-            }
-            parent.p[(r, c)] += x;
-            if r != c {
-                parent.p[(c, r)] += x;
-            }
-        }
+        p[c + c * n] += child.phi[c].dot(tc);
     }
 }
 
@@ -548,10 +533,7 @@ fn accelerate(data: &mut Data, ab: &mut AbaBody, a6: &Vector6<f64>) {
         }
     }
     for f in 0..ab.free.len() {
-        let mut z = ab.y[f];
-        for r in 0..6 {
-            z -= ab.x[(f, r)] * a6[r];
-        }
+        let z = ab.y[f] - ab.x[f].dot(a6);
         let j = ab.free[f];
         data.accel[ab.coords[j]] = z;
         match (j, ab.joint) {
