@@ -2,7 +2,9 @@
 //! harmonic-drive joints; with flexible upper arm and forearm too), the paper's three-link robot
 //! (from its files, and built in code: 2 modes per bending direction on links 1 and 2, flexible
 //! joints), and chains of N flexible links on flexible joints (2 modes per direction),
-//! N = 2 … 48. Figures are recorded in the README.
+//! N = 2 … 48. Figures are recorded in the README. Group `forward_dynamics_aba`: the composite
+//! path against the articulated-body algorithm on the chains (N = 2 … 96) and the paper robot,
+//! with the right-hand side alone (`rhs_only`: positions, bias pass, elastic forces) for scale.
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use flexkane::kane::{self, Data};
 use flexkane::model::*;
@@ -209,7 +211,8 @@ fn bench(c: &mut Criterion) {
     // The same chains and the paper robot, composite mass matrix + Cholesky vs the flexible
     // articulated-body algorithm (`kane::forward_dynamics_aba`).
     let mut group = c.benchmark_group("forward_dynamics_aba");
-    let mut models: Vec<(String, Model)> = [2, 6, 12, 24, 48]
+    group.sample_size(20);
+    let mut models: Vec<(String, Model)> = [2, 6, 12, 24, 48, 96]
         .into_iter()
         .map(|n| (format!("chain/{n}"), chain(n)))
         .collect();
