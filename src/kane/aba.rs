@@ -7,7 +7,7 @@
 //! 2008, ch. 7), extended to the modal coordinates of flexible links as in the spatial-operator
 //! formulation of Jain and Rodriguez (A. Jain, G. Rodriguez, "Recursive flexible multibody system
 //! dynamics using spatial operators", *J. Guidance, Control, and Dynamics* 15(6), 1992; A. Jain,
-//! *Robot and Multibody Dynamics*, Springer 2011, ch. 19–20).
+//! *Robot and Multibody Dynamics: Analysis and Algorithms*, Springer 2011).
 //!
 //! Structure used. The composite path builds `M = Σ_i J̃_iᵀ M_i J̃_i + rotors`, where
 //! `y_i = J̃_i ẋ = (v_i, ω_i, ė_i)` are body `i`'s own speeds (origin velocity and angular
