@@ -2,7 +2,9 @@
 //! harmonic-drive joints; with flexible upper arm and forearm too), the paper's three-link robot
 //! (from its files, and built in code: 2 modes per bending direction on links 1 and 2, flexible
 //! joints), and chains of N flexible links on flexible joints (2 modes per direction),
-//! N = 2 … 48. Figures are recorded in the README.
+//! N = 2 … 48. Figures are recorded in the README. Group `forward_dynamics_aba`: the composite
+//! path against the articulated-body algorithm on the chains (N = 2 … 96) and the paper robot,
+//! with the right-hand side alone (`rhs_only`: positions, bias pass, elastic forces) for scale.
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use flexkane::kane::{self, Data};
 use flexkane::model::*;
@@ -202,6 +204,64 @@ fn bench(c: &mut Criterion) {
                     black_box(&tau),
                 )
                 .unwrap();
+            })
+        });
+    }
+    group.finish();
+    // The same chains and the paper robot, composite mass matrix + Cholesky vs the flexible
+    // articulated-body algorithm (`kane::forward_dynamics_aba`).
+    let mut group = c.benchmark_group("forward_dynamics_aba");
+    group.sample_size(20);
+    let mut models: Vec<(String, Model)> = [2, 6, 12, 24, 48, 96]
+        .into_iter()
+        .map(|n| (format!("chain/{n}"), chain(n)))
+        .collect();
+    models.push(("paper".into(), paper()));
+    models.push((
+        "paper_files".into(),
+        load(
+            "robots/paper/paper.urdf",
+            Some("robots/paper/paper_flex.yaml"),
+        ),
+    ));
+    for (name, model) in &models {
+        let mut data = Data::new(model);
+        let mut aba = kane::AbaData::new(model);
+        let (q, v, tau) = state(model);
+        group.bench_function(BenchmarkId::new("composite", name), |b| {
+            b.iter(|| {
+                kane::forward_dynamics(
+                    model,
+                    &mut data,
+                    black_box(&q),
+                    black_box(&v),
+                    black_box(&tau),
+                )
+                .unwrap();
+            })
+        });
+        group.bench_function(BenchmarkId::new("aba", name), |b| {
+            b.iter(|| {
+                kane::forward_dynamics_aba(
+                    model,
+                    &mut data,
+                    &mut aba,
+                    black_box(&q),
+                    black_box(&v),
+                    black_box(&tau),
+                )
+                .unwrap();
+            })
+        });
+        group.bench_function(BenchmarkId::new("rhs_only", name), |b| {
+            b.iter(|| {
+                kane::generalized_forces(
+                    model,
+                    &mut data,
+                    black_box(&q),
+                    black_box(&v),
+                    black_box(&tau),
+                );
             })
         });
     }
