@@ -532,3 +532,40 @@ fn no_allocation_per_call() {
         );
     }
 }
+
+/// A simulation picks the path by the measured crossover (`kane::ABA_CROSSOVER_DOF`): a chain
+/// of 8 flexible links (48 coordinates) runs by the articulated-body recursion, the paper robot
+/// (14) by the composite path, and the chain's motion is the same by either (both paths give
+/// the accelerations to round-off; radau5 at rtol 1e-8 over 0.2 s of a fall under gravity).
+#[test]
+fn a_simulation_takes_the_faster_path_and_the_same_motion() {
+    use flexkane::prelude::*;
+    let model = chain(8);
+    assert_eq!(
+        RobotSystem::new(&model).forward_path(),
+        kane::ForwardPath::ArticulatedBody
+    );
+    let paper = common::paper(2, false);
+    assert_eq!(
+        RobotSystem::new(&paper).forward_path(),
+        kane::ForwardPath::Composite
+    );
+    let mut config = IntegratorConfig::default();
+    config.common.rtol = 1e-8;
+    config.common.atol = Tolerance::Scalar(1e-10);
+    let n = model.dof();
+    let (q0, v0) = (DVector::zeros(n), DVector::zeros(n));
+    let run = |path: kane::ForwardPath| {
+        let sys = RobotSystem::new(&model).with_forward_path(path);
+        let mut sim = Simulator::new(sys, &config, &q0, &v0).unwrap();
+        let r = sim.advance_to(0.2);
+        assert_eq!(r.status, StopReason::Completed, "{path:?}");
+        r.q
+    };
+    let qa = run(kane::ForwardPath::ArticulatedBody);
+    let qc = run(kane::ForwardPath::Composite);
+    let d = (&qa - &qc).amax() / qc.amax();
+    println!("8-link chain, 0.2 s: ABA vs composite trajectory, max |Δq| / max |q| = {d:.2e}");
+    assert!(qc.amax() > 1e-3, "the chain must move");
+    assert!(d < 1e-6, "{d:e}");
+}

@@ -182,6 +182,34 @@ impl AbaData {
     }
 }
 
+/// Which forward-dynamics algorithm a simulation uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum ForwardPath {
+    /// Composite mass matrix and Cholesky ([`super::forward_dynamics`]): O(n³), the fastest for
+    /// small models.
+    Composite,
+    /// The articulated-body recursion ([`forward_dynamics_aba`]): O(N) in the bodies.
+    ArticulatedBody,
+}
+
+/// Coordinates from which [`ForwardPath::for_model`] picks the articulated-body path. Measured
+/// (`benches/dynamics.rs`): a chain of 6 flexible links on flexible joints (36 coordinates) is
+/// where the two cross (14.9 µs composite, 13.2 µs ABA); the paper robot with 16 modes per
+/// direction (70 coordinates) already runs 41 µs against 35 µs; the UR5 with flexible links (20)
+/// and the paper robot (14–18) are faster by the composite path.
+pub const ABA_CROSSOVER_DOF: usize = 32;
+
+impl ForwardPath {
+    /// The faster path for `model` by the measured crossover ([`ABA_CROSSOVER_DOF`]).
+    pub fn for_model(model: &Model) -> ForwardPath {
+        if model.dof() >= ABA_CROSSOVER_DOF {
+            ForwardPath::ArticulatedBody
+        } else {
+            ForwardPath::Composite
+        }
+    }
+}
+
 /// Forward dynamics by the flexible articulated-body algorithm: the accelerations of
 /// [`super::forward_dynamics`] (to rounding) in `O(N)` for `N` bodies, into `data.accel`
 /// (`data.force` and `data.bias` are filled too; `data.mass` and `data.chol` are not touched).

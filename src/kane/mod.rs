@@ -14,7 +14,9 @@ mod linearize;
 mod rnea;
 pub mod so3;
 
-pub use aba::{forward_dynamics_aba, forward_dynamics_aba_prescribed, AbaData};
+pub use aba::{
+    forward_dynamics_aba, forward_dynamics_aba_prescribed, AbaData, ForwardPath, ABA_CROSSOVER_DOF,
+};
 pub use data::{BodyKinematics, Data};
 pub use dynamics::{
     bias_forces, forward_dynamics, forward_dynamics_prescribed, forward_kinematics,

@@ -89,6 +89,8 @@ pub struct RobotSystem<'m> {
     held_accel: Vec<(usize, f64)>,
     stiffness: DMatrix<f64>,
     damping: DMatrix<f64>,
+    /// The articulated-body workspace when the accelerations take that path.
+    aba: Option<kane::AbaData>,
 }
 
 impl<'m> RobotSystem<'m> {
@@ -98,6 +100,7 @@ impl<'m> RobotSystem<'m> {
         let model = model.into();
         let n = model.dof();
         let (stiffness, damping) = linear_tangents(&model);
+        let path = kane::ForwardPath::for_model(&model);
         RobotSystem {
             data: Data::new(&model),
             model,
@@ -107,6 +110,28 @@ impl<'m> RobotSystem<'m> {
             held_accel: Vec::with_capacity(n),
             stiffness,
             damping,
+            aba: None,
+        }
+        .with_forward_path(path)
+    }
+
+    /// Compute the accelerations by `path` ([`kane::ForwardPath`]); [`RobotSystem::new`] picks
+    /// the faster one for the model by the measured crossover ([`kane::ABA_CROSSOVER_DOF`]).
+    /// Both give the same accelerations to round-off (`tests/aba.rs`).
+    pub fn with_forward_path(mut self, path: kane::ForwardPath) -> Self {
+        self.aba = match path {
+            kane::ForwardPath::Composite => None,
+            kane::ForwardPath::ArticulatedBody => Some(kane::AbaData::new(&self.model)),
+        };
+        self
+    }
+
+    /// The forward-dynamics path the accelerations take.
+    pub fn forward_path(&self) -> kane::ForwardPath {
+        if self.aba.is_some() {
+            kane::ForwardPath::ArticulatedBody
+        } else {
+            kane::ForwardPath::Composite
         }
     }
 
@@ -262,7 +287,17 @@ impl SecondOrderSystem for RobotSystem<'_> {
         self.finite("speed", v)?;
         lock(&self.input).torques(t, q, v, &mut self.tau);
         self.update_held(t);
-        let r = if self.held.is_empty() {
+        let r = if let Some(aba) = self.aba.as_mut() {
+            kane::forward_dynamics_aba_prescribed(
+                &self.model,
+                &mut self.data,
+                aba,
+                q,
+                v,
+                &self.tau,
+                &self.held_accel,
+            )
+        } else if self.held.is_empty() {
             kane::forward_dynamics(&self.model, &mut self.data, q, v, &self.tau)
         } else {
             kane::forward_dynamics_prescribed(
