@@ -39,6 +39,7 @@
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use super::so3;
+use crate::model::modal::packed_mat_vec;
 use crate::model::BeamModes;
 
 /// Configuration-dependent modal sums of one flexible body, written by the position pass.
@@ -74,8 +75,14 @@ pub(crate) struct FlexState {
     c: Vec<f64>,
     /// `quart[k] = ∫ρ (He)_k ėᵀHė` \[kg·m/s²\] of the last [`FlexState::velocity_terms`].
     pub quart: Vec<f64>,
-    /// `qe[(j·n + l)·n + k] = Σ_m Q_{jl,km} e_m` (position pass).
-    qe: Vec<f64>,
+    /// Packed pair products `e_j e_k` and `Q̂` times them (position pass), the same for the
+    /// modal speeds (velocity pass), and the block outer products `e_b ⊗ e_c`.
+    eps: Vec<f64>,
+    dq: Vec<f64>,
+    eps_dot: Vec<f64>,
+    dq_dot: Vec<f64>,
+    tau_dot: Vec<f64>,
+    eo: Vec<f64>,
 }
 
 impl FlexState {
@@ -103,7 +110,12 @@ impl FlexState {
             tau: vec![0.0; n],
             c: vec![0.0; n],
             quart: vec![0.0; n],
-            qe: vec![0.0; n * n * n],
+            eps: vec![0.0; modes.quartic.len()],
+            dq: vec![0.0; modes.quartic.len()],
+            eps_dot: vec![0.0; modes.quartic.len()],
+            dq_dot: vec![0.0; modes.quartic.len()],
+            tau_dot: vec![0.0; if modes.quartic.is_empty() { 0 } else { n }],
+            eo: vec![0.0; if modes.quartic.is_empty() { 0 } else { n * n }],
         }
     }
 
@@ -153,11 +165,10 @@ impl FlexState {
             return;
         }
         // Second-order (foreshortening) parts.
-        let (g0, g1, t3, q4) = (
+        let (g0, g1, t3) = (
             modes.fs_mass.as_slice(),
             modes.fs_moment.as_slice(),
             &modes.fs_cubic,
-            &modes.fs_quartic,
         );
         let blocks = &modes.blocks;
         let mut gamma0 = 0.0;
@@ -194,37 +205,39 @@ impl FlexState {
                 self.tau[j] = tj;
             }
         }
-        // One contraction of Q with e: qe[(j·n + l)·n + k] = Σ_m Q_{jl,km} e_m (l in j's block).
-        // Then B_jk = Σ_l qe_{jl,k} e_l (into r), D_kl = Σ_m qe_{kl,m} e_m = ∫ρ H_kl u₂ and
-        // c_k = Σ_l D_kl e_l = ∫ρ (He)_k u₂.
-        for j in 0..n {
-            for l in blocks[j].clone() {
-                let base = (j * n + l) * n;
-                for k in 0..n {
-                    let b = blocks[k].clone();
-                    let row = &q4[(base + k) * n + b.start..(base + k) * n + b.end];
-                    self.qe[base + k] = row.iter().zip(&e[b]).map(|(q, em)| q * em).sum();
-                }
-            }
-        }
+        // The quartic parts (packed, [`crate::model::QuarticForms`]): with ε = e⊗e packed,
+        // D = Q̂ε gives D_jl = Σ_km Q_{jl,km} e_k e_m = ∫ρ H_jl u₂ and c_j = Σ_l D_jl e_l =
+        // ∫ρ (He)_j u₂; B_jk = Σ_lm Q_{jl,km} e_l e_m = ∫ρ (He)_j (He)_k (symmetric) goes
+        // into r.
+        let qf = &modes.quartic;
+        qf.products(e, &mut self.eps);
+        packed_mat_vec(&qf.quartic, &self.eps, &mut self.dq);
         let mut q4sum = 0.0;
+        for j in 0..n {
+            let mut ck = 0.0;
+            for l in blocks[j].clone() {
+                ck += self.dq[qf.pair_index[j * n + l]] * e[l];
+            }
+            self.c[j] = ck;
+            q4sum += ck * e[j];
+        }
+        qf.outer(e, &mut self.eo);
         {
+            let nb = qf.blocks.len();
             let r = self.r.as_mut_slice();
             for j in 0..n {
-                let mut ck = 0.0;
-                for l in blocks[j].clone() {
-                    let base = (j * n + l) * n;
-                    let el = e[l];
-                    let qe = &self.qe[base..base + n];
-                    let mut d = 0.0;
-                    for (k, &x) in qe.iter().enumerate() {
-                        r[j + k * n] += x * el;
-                        d += x * e[k];
+                let bj = qf.block_of[j];
+                for k in j..n {
+                    let bk = qf.block_of[k];
+                    let len = blocks[j].len() * blocks[k].len();
+                    let o = &self.eo[qf.outer_offset[bj * nb + bk]..][..len];
+                    let q = &qf.cross[qf.cross_offset[j * n + k]..][..len];
+                    let b: f64 = q.iter().zip(o).map(|(q, o)| q * o).sum();
+                    r[j + k * n] += b;
+                    if k != j {
+                        r[k + j * n] += b;
                     }
-                    ck += d * el;
                 }
-                self.c[j] = ck;
-                q4sum += ck * e[j];
             }
         }
         // First moment and its partials: with u_k = y_k − ½τ_k a and
@@ -280,7 +293,7 @@ impl FlexState {
             return (0.0, Vector3::zeros());
         }
         let ax = modes.axis;
-        let (g0, t3) = (modes.fs_mass.as_slice(), &modes.fs_cubic);
+        let g0 = modes.fs_mass.as_slice();
         let blocks = &modes.blocks;
         let mut gdd = 0.0;
         for k in 0..n {
@@ -293,37 +306,22 @@ impl FlexState {
                 .sum();
             gdd += ed[k] * x;
         }
+        // With ε̇ = ė⊗ė packed ([`crate::model::QuarticForms`]): ėᵀT_jė = (T̂ε̇)_j, and
+        // quart_k = Σ_{p∈b(k)} e_p Σ_mn Q_{kp,mn} ė_m ė_n = Σ_p e_p (Q̂ε̇)_(kp).
+        let qf = &modes.quartic;
+        qf.products(ed, &mut self.eps_dot);
+        packed_mat_vec(&qf.cubic, &self.eps_dot, &mut self.tau_dot);
         let mut v = modes.origin.cross(&ax) * gdd;
         for j in 0..n {
-            if e[j] == 0.0 {
-                continue;
-            }
-            let mut x = 0.0;
-            for k in 0..n {
-                let b = blocks[k].clone();
-                let base = (j * n + k) * n;
-                let y: f64 = t3[base + b.start..base + b.end]
-                    .iter()
-                    .zip(&ed[b])
-                    .map(|(t, el)| t * el)
-                    .sum();
-                x += ed[k] * y;
-            }
-            v += modes.directions[j].cross(&ax) * (e[j] * x);
+            v += modes.directions[j].cross(&ax) * (e[j] * self.tau_dot[j]);
         }
-        // quart_k = Σ_l e_l Σ_mn Q_{kl,mn} ė_m ė_n = Σ_mn ė_m ė_n qe_{mn,k} (Q's pair symmetry).
-        self.quart.fill(0.0);
-        for m in 0..n {
-            if ed[m] == 0.0 {
-                continue;
+        packed_mat_vec(&qf.quartic, &self.eps_dot, &mut self.dq_dot);
+        for k in 0..n {
+            let mut x = 0.0;
+            for p in blocks[k].clone() {
+                x += self.dq_dot[qf.pair_index[k * n + p]] * e[p];
             }
-            for nn in blocks[m].clone() {
-                let w = ed[m] * ed[nn];
-                let base = (m * n + nn) * n;
-                for (q, &x) in self.quart.iter_mut().zip(&self.qe[base..base + n]) {
-                    *q += w * x;
-                }
-            }
+            self.quart[k] = x;
         }
         (gdd, v)
     }

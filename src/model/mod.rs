@@ -26,7 +26,7 @@ pub mod modal;
 
 pub use builder::{line_mass_inertia, BodySpec, ModelBuilder};
 pub use coordinates::{CoordKind, CoordinateLayout};
-pub use modal::{BeamKinematics, BeamModes, ModeFunction, ModeShape, TipLoad};
+pub use modal::{BeamKinematics, BeamModes, ModeFunction, ModeShape, QuarticForms, TipLoad};
 
 use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
 use serde::Serialize;

@@ -487,6 +487,180 @@ pub struct BeamModes {
     /// (flat like `fs_quartic`). With κ² = |w″|² + (w′·w″)²/(1 − |w′|²) of an inextensible
     /// curve, this is the first correction to `½∫EI|w″|²` (exact for equal EI in y and z).
     pub fs_curvature: Vec<f64>,
+    /// The quartic tensors packed for evaluation ([`QuarticForms`]; empty for `Linear`).
+    pub quartic: QuarticForms,
+}
+
+/// `Q = fs_quartic`, `C = fs_curvature` and `T = fs_cubic` repacked by their symmetries for the per-evaluation
+/// contractions (built once with the beam).
+///
+/// Both tensors are `∫ X_p X_p′` over symmetric pairs `p = (j, k)` of modes of one direction
+/// (`X = ρ^½ H` for Q, `X = S` for C), so a quartic form in `e` is a quadratic form in the packed
+/// products `ε_p = e_j e_k` (j ≤ k): `Σ Q_{jk,lm} e_j e_k e_l e_m = εᵀ Q̂ ε` with `Q̂ = P × P`
+/// (P = Σ over directions of n_d(n_d + 1)/2 pairs, against n⁴ entries of the full tensor).
+/// `Q_{jl,km} e_l e_m` with one index of each pair free (the modal mass's quartic part
+/// `∫ρ (He)(He)ᵀ`) has no such packing; it is kept per `(j, k)` as the contiguous
+/// `|b(j)| × |b(k)|` block that multiplies the outer product `e_{b(j)} ⊗ e_{b(k)}`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct QuarticForms {
+    /// The packed pairs `(j, k)`, `j ≤ k`, one direction's block after the other.
+    pub pairs: Vec<(usize, usize)>,
+    /// `pair_index[j·n + k]`: the packed index of `(min, max)` for modes of one block
+    /// (`usize::MAX` across blocks).
+    pub pair_index: Vec<usize>,
+    /// `Q̂[p·P + p′] = Q_{p,p′}·w_{p′}` [kg/m], `w = 2` for `j ≠ k` (each off-diagonal product
+    /// stands for both orders), so `(Q̂ ε)_p = Σ_{lm} Q_{p,lm} e_l e_m`.
+    pub quartic: Vec<f64>,
+    /// `Ĉ`, the same packing of `fs_curvature` [N·m² · 1/m³].
+    pub curvature: Vec<f64>,
+    /// `T̂[j·P + p] = T_{j,p}·w_p` [kg/m] of `fs_cubic` (n × P), so `(T̂ ε)_j = Σ_kl T_{j,kl} e_k e_l`.
+    pub cubic: Vec<f64>,
+    /// The distinct direction blocks (ranges of modes).
+    pub blocks: Vec<std::ops::Range<usize>>,
+    /// `block_of[j]`: index in `blocks` of mode j's block.
+    pub block_of: Vec<usize>,
+    /// `outer_offset[b·nb + c]`: where the outer product `e_b ⊗ e_c` (row-major, `|b|·|c|`)
+    /// starts in an n²-long buffer.
+    pub outer_offset: Vec<usize>,
+    /// `cross[cross_offset[j·n + k] ..][(l − b(j).start)·|b(k)| + m − b(k).start] =
+    /// Q_{jl,km}` for `k ≥ j` [kg/m].
+    pub cross: Vec<f64>,
+    /// See `cross`.
+    pub cross_offset: Vec<usize>,
+}
+
+impl QuarticForms {
+    /// Packs the dense `q4 = Q_{jl,km}` and `c4 = C_{jk,lm}` (flat at `((j·n + l)·n + k)·n + m`)
+    /// of `n` modes in `blocks`.
+    fn new(
+        n: usize,
+        blocks: &[std::ops::Range<usize>],
+        t3: &[f64],
+        q4: &[f64],
+        c4: &[f64],
+    ) -> Self {
+        if q4.is_empty() {
+            return Self::default();
+        }
+        let mut distinct: Vec<std::ops::Range<usize>> = Vec::new();
+        let mut block_of = vec![0; n];
+        for (j, b) in blocks.iter().enumerate() {
+            let i = match distinct.iter().position(|d| d == b) {
+                Some(i) => i,
+                None => {
+                    distinct.push(b.clone());
+                    distinct.len() - 1
+                }
+            };
+            block_of[j] = i;
+        }
+        let mut pairs = Vec::new();
+        let mut pair_index = vec![usize::MAX; n * n];
+        for b in &distinct {
+            for j in b.clone() {
+                for k in j..b.end {
+                    pair_index[j * n + k] = pairs.len();
+                    pair_index[k * n + j] = pairs.len();
+                    pairs.push((j, k));
+                }
+            }
+        }
+        let np = pairs.len();
+        let at = |t: &[f64], (j, k): (usize, usize), (l, m): (usize, usize)| {
+            t[((j * n + k) * n + l) * n + m]
+        };
+        let pack = |t: &[f64]| {
+            let mut out = vec![0.0; np * np];
+            for (p, &a) in pairs.iter().enumerate() {
+                for (pp, &b) in pairs.iter().enumerate() {
+                    let w = if b.0 == b.1 { 1.0 } else { 2.0 };
+                    out[p * np + pp] = at(t, a, b) * w;
+                }
+            }
+            out
+        };
+        let nb = distinct.len();
+        let mut outer_offset = vec![0; nb * nb];
+        let mut off = 0;
+        for (bi, b) in distinct.iter().enumerate() {
+            for (ci, c) in distinct.iter().enumerate() {
+                outer_offset[bi * nb + ci] = off;
+                off += b.len() * c.len();
+            }
+        }
+        let mut cross = Vec::new();
+        let mut cross_offset = vec![usize::MAX; n * n];
+        for j in 0..n {
+            for k in j..n {
+                cross_offset[j * n + k] = cross.len();
+                for l in blocks[j].clone() {
+                    for m in blocks[k].clone() {
+                        cross.push(q4[((j * n + l) * n + k) * n + m]);
+                    }
+                }
+            }
+        }
+        let mut cubic = vec![0.0; n * np];
+        for j in 0..n {
+            for (p, &(k, l)) in pairs.iter().enumerate() {
+                let w = if k == l { 1.0 } else { 2.0 };
+                cubic[j * np + p] = t3[(j * n + k) * n + l] * w;
+            }
+        }
+        QuarticForms {
+            cubic,
+            quartic: pack(q4),
+            curvature: pack(c4),
+            pairs,
+            pair_index,
+            blocks: distinct,
+            block_of,
+            outer_offset,
+            cross,
+            cross_offset,
+        }
+    }
+
+    /// Number P of packed pairs.
+    pub fn len(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// True for linear kinematics (nothing packed).
+    pub fn is_empty(&self) -> bool {
+        self.pairs.is_empty()
+    }
+
+    /// `ε_p = e_j e_k` for every packed pair, into `out` (length P).
+    pub fn products(&self, e: &[f64], out: &mut [f64]) {
+        for (o, &(j, k)) in out.iter_mut().zip(&self.pairs) {
+            *o = e[j] * e[k];
+        }
+    }
+
+    /// `e_b ⊗ e_c` for every pair of blocks, into `out` (length n², laid out by `outer_offset`).
+    pub fn outer(&self, e: &[f64], out: &mut [f64]) {
+        let nb = self.blocks.len();
+        for (bi, b) in self.blocks.iter().enumerate() {
+            for (ci, c) in self.blocks.iter().enumerate() {
+                let o = &mut out[self.outer_offset[bi * nb + ci]..][..b.len() * c.len()];
+                for (r, &eb) in o.chunks_exact_mut(c.len()).zip(&e[b.clone()]) {
+                    for (x, &ec) in r.iter_mut().zip(&e[c.clone()]) {
+                        *x = eb * ec;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Row-by-vector products `out_r = Σ_p a[r·P + p] x_p` of a packed matrix of rows of length
+/// P = `x.len()` (one per entry of `out`).
+pub(crate) fn packed_mat_vec(a: &[f64], x: &[f64], out: &mut [f64]) {
+    let np = x.len();
+    for (o, row) in out.iter_mut().zip(a.chunks_exact(np)) {
+        *o = row.iter().zip(x).map(|(a, x)| a * x).sum();
+    }
 }
 
 impl BeamModes {
@@ -582,6 +756,7 @@ impl BeamModes {
         for k in 0..n {
             damping[(k, k)] = 2.0 * beam.damping_ratio * frequencies[k] * mass[(k, k)];
         }
+        let quartic = QuarticForms::new(n, &blocks, &fs.2, &fs.3, &fs.4);
         BeamModes {
             shapes,
             directions,
@@ -605,6 +780,7 @@ impl BeamModes {
             fs_moment: fs.1,
             fs_cubic: fs.2,
             fs_quartic: fs.3,
+            quartic,
             fs_curvature: fs.4,
         }
     }
@@ -616,27 +792,35 @@ impl BeamModes {
         if !self.is_second_order() {
             return 0.0;
         }
-        let n = self.len();
-        let c = &self.fs_curvature;
+        // With g = Ĉ ε (packed, [`QuarticForms`]): f_m = 2 Σ_{k∈b(m)} e_k g_(mk) and
+        // V₄ = ½ Σ_{m,k} e_m e_k g_(mk). ε goes on the stack; beyond STACK_PAIRS pairs the
+        // products are formed in the row sums instead.
+        const STACK_PAIRS: usize = 128;
+        let qf = &self.quartic;
+        let np = qf.len();
+        let mut buf = [0.0; STACK_PAIRS];
+        let eps = (np <= STACK_PAIRS).then(|| {
+            qf.products(e, &mut buf[..np]);
+            &buf[..np]
+        });
         let mut v4 = 0.0;
-        for m in 0..n {
-            let mut f = 0.0;
-            for k in self.blocks[m].clone() {
-                let mut inner = 0.0;
-                for l in 0..n {
-                    let b = self.blocks[l].clone();
-                    let base = ((m * n + k) * n + l) * n;
-                    let x: f64 = c[base + b.start..base + b.end]
-                        .iter()
-                        .zip(&e[b])
-                        .map(|(c, ep)| c * ep)
-                        .sum();
-                    inner += x * e[l];
-                }
-                f += inner * e[k];
+        for (row, &(j, k)) in qf.curvature.chunks_exact(np).zip(&qf.pairs) {
+            let g: f64 = match eps {
+                Some(x) => row.iter().zip(x).map(|(c, x)| c * x).sum(),
+                None => row
+                    .iter()
+                    .zip(&qf.pairs)
+                    .map(|(c, &(l, m))| c * e[l] * e[m])
+                    .sum(),
+            };
+            if j == k {
+                out[j] += 2.0 * e[j] * g;
+                v4 += 0.5 * e[j] * e[j] * g;
+            } else {
+                out[j] += 2.0 * e[k] * g;
+                out[k] += 2.0 * e[j] * g;
+                v4 += e[j] * e[k] * g;
             }
-            out[m] += 2.0 * f;
-            v4 += 0.5 * f * e[m];
         }
         v4
     }
@@ -897,6 +1081,113 @@ fn second_order_integrals(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The packed quartic forms are the dense tensors' contractions, on a beam whose two
+    /// direction blocks differ in size (3 y modes, 2 z modes, unequal EI): V₄ and its gradient
+    /// from `curvature_correction` against the full sums over `fs_curvature` (the gradient also
+    /// against central differences of V₄), `εᵀQ̂ε` against `Σ Q e⁴`, `T̂ε` against `Σ_kl T_{j,kl} e_k e_l`, and the cross blocks
+    /// against `Σ_lm Q_{jl,km} e_l e_m` for every (j, k).
+    #[test]
+    fn packed_quartic_forms_equal_the_dense_contractions() {
+        let mut beam = crate::model::Beam::along_x(1.3, 25.0, 1.7, 3, 2);
+        beam.flexural_rigidity_z = 40.0;
+        beam.kinematics = BeamKinematics::SecondOrder;
+        let m = BeamModes::new(&beam, TipLoad::default());
+        let n = m.len();
+        let e: Vec<f64> = (0..n).map(|k| 0.05 * (1.0 + k as f64).sin()).collect();
+        let at =
+            |t: &[f64], j: usize, k: usize, l: usize, p: usize| t[((j * n + k) * n + l) * n + p];
+        let (mut v4, mut grad, mut q4) = (0.0, vec![0.0; n], 0.0);
+        for j in 0..n {
+            for k in 0..n {
+                for l in 0..n {
+                    for p in 0..n {
+                        let c = at(&m.fs_curvature, j, k, l, p);
+                        v4 += 0.5 * c * e[j] * e[k] * e[l] * e[p];
+                        grad[j] += 2.0 * c * e[k] * e[l] * e[p];
+                        q4 += at(&m.fs_quartic, j, k, l, p) * e[j] * e[k] * e[l] * e[p];
+                    }
+                }
+            }
+        }
+        let mut out = vec![0.0; n];
+        let v = m.curvature_correction(&e, &mut out);
+        assert!(
+            v4.abs() > 0.0 && (v - v4).abs() < 1e-13 * v4.abs(),
+            "{v} vs {v4}"
+        );
+        let scale = grad.iter().fold(0.0_f64, |a, g| a.max(g.abs()));
+        for k in 0..n {
+            assert!(
+                (out[k] - grad[k]).abs() < 1e-13 * scale,
+                "{k}: {} vs {}",
+                out[k],
+                grad[k]
+            );
+            let h = 1e-5;
+            let (mut ep, mut em) = (e.clone(), e.clone());
+            ep[k] += h;
+            em[k] -= h;
+            let mut sink = vec![0.0; n];
+            let d = (m.curvature_correction(&ep, &mut sink)
+                - m.curvature_correction(&em, &mut sink))
+                / (2.0 * h);
+            assert!(
+                (d - grad[k]).abs() < 1e-7 * scale,
+                "{k}: {d} vs {}",
+                grad[k]
+            );
+        }
+        let qf = &m.quartic;
+        assert_eq!(qf.len(), 6 + 3);
+        let mut eps = vec![0.0; qf.len()];
+        qf.products(&e, &mut eps);
+        let mut dq = vec![0.0; qf.len()];
+        packed_mat_vec(&qf.quartic, &eps, &mut dq);
+        let packed: f64 = qf
+            .pairs
+            .iter()
+            .zip(&eps)
+            .zip(&dq)
+            .map(|((&(j, k), x), d)| if j == k { x * d } else { 2.0 * x * d })
+            .sum();
+        assert!((packed - q4).abs() < 1e-13 * q4.abs(), "{packed} vs {q4}");
+        let mut te = vec![0.0; n];
+        packed_mat_vec(&qf.cubic, &eps, &mut te);
+        for (j, &x) in te.iter().enumerate() {
+            let mut dense = 0.0;
+            for k in 0..n {
+                for l in 0..n {
+                    dense += m.fs_cubic[(j * n + k) * n + l] * e[k] * e[l];
+                }
+            }
+            assert!(
+                (x - dense).abs() <= 1e-13 * dense.abs().max(1e-30),
+                "{j}: {x} vs {dense}"
+            );
+        }
+        let mut outer = vec![0.0; n * n];
+        qf.outer(&e, &mut outer);
+        let nb = qf.blocks.len();
+        for j in 0..n {
+            for k in j..n {
+                let mut dense = 0.0;
+                for l in 0..n {
+                    for p in 0..n {
+                        dense += at(&m.fs_quartic, j, l, k, p) * e[l] * e[p];
+                    }
+                }
+                let len = m.blocks[j].len() * m.blocks[k].len();
+                let o = &outer[qf.outer_offset[qf.block_of[j] * nb + qf.block_of[k]]..][..len];
+                let c = &qf.cross[qf.cross_offset[j * n + k]..][..len];
+                let b: f64 = c.iter().zip(o).map(|(c, o)| c * o).sum();
+                assert!(
+                    (b - dense).abs() <= 1e-13 * dense.abs().max(1e-30),
+                    "({j}, {k}): {b} vs {dense}"
+                );
+            }
+        }
+    }
 
     /// With no tip load the clamped-mass family is the clamped-free one.
     #[test]
