@@ -261,7 +261,8 @@ fn bench(c: &mut Criterion) {
                     black_box(&q),
                     black_box(&v),
                     black_box(&tau),
-                );
+                )
+                .unwrap();
             })
         });
     }

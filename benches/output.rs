@@ -82,7 +82,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let (q, v, _) = &states[i % states.len()];
             i += 1;
-            black_box(kane::energy(&model, &mut data, q, v).total)
+            black_box(kane::energy(&model, &mut data, q, v).unwrap().total)
         })
     });
     g.bench_function(BenchmarkId::new("forward_dynamics", n), |b| {

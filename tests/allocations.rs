@@ -63,8 +63,8 @@ fn no_allocation_per_dynamics_evaluation_or_integrator_step() {
             for _ in 0..100 {
                 kane::forward_dynamics(model, &mut data, &q, &v, &tau).unwrap();
                 kane::inverse_dynamics(model, &mut data, &q, &v, &tau).unwrap();
-                kane::mass_matrix(model, &mut data, &q);
-                kane::energy(model, &mut data, &q, &v);
+                kane::mass_matrix(model, &mut data, &q).unwrap();
+                kane::energy(model, &mut data, &q, &v).unwrap();
             }
         });
         assert_eq!(

@@ -103,8 +103,10 @@ fn static_tip(model: &Model) -> f64 {
     let mut q = DVector::zeros(n);
     let zero = DVector::zeros(n);
     for _ in 0..6 {
-        let lin = kane::linearize(model, &mut data, &q, &coords);
-        let f = kane::generalized_forces(model, &mut data, &q, &zero, &zero).clone();
+        let lin = kane::linearize(model, &mut data, &q, &coords).unwrap();
+        let f = kane::generalized_forces(model, &mut data, &q, &zero, &zero)
+            .unwrap()
+            .clone();
         let fr = DVector::from_iterator(coords.len(), coords.iter().map(|&c| f[c]));
         let de = lin.stiffness.clone().lu().solve(&fr).unwrap();
         for (k, &c) in coords.iter().enumerate() {
@@ -166,15 +168,19 @@ fn rotating_frequency(model: &Model, omega: f64, direction: char) -> f64 {
     let idx: Vec<usize> = (0..n)
         .filter(|&i| matches!(model.coordinates.kinds[i], CoordKind::Mode { direction: d, .. } if d == direction))
         .collect();
-    let m_full = kane::mass_matrix(model, &mut data, &q).clone();
+    let m_full = kane::mass_matrix(model, &mut data, &q).unwrap().clone();
     let mut k = DMatrix::zeros(idx.len(), idx.len());
     for (b, &j) in idx.iter().enumerate() {
         let h = 1e-6;
         let mut qp = q.clone();
         qp[j] = h;
-        let fp = kane::generalized_forces(model, &mut data, &qp, &v, &zero).clone();
+        let fp = kane::generalized_forces(model, &mut data, &qp, &v, &zero)
+            .unwrap()
+            .clone();
         qp[j] = -h;
-        let fm = kane::generalized_forces(model, &mut data, &qp, &v, &zero).clone();
+        let fm = kane::generalized_forces(model, &mut data, &qp, &v, &zero)
+            .unwrap()
+            .clone();
         for (a, &i) in idx.iter().enumerate() {
             k[(a, b)] = (fm[i] - fp[i]) / (2.0 * h);
         }

@@ -66,7 +66,7 @@ fn check<'w>(
     let (q, _) = named.to_vectors(&robot.model, "test").unwrap();
     let mut data = Data::new(&robot.model);
     let mut poses = vec![Isometry3::identity(); robot.model.bodies.len()];
-    body_poses_world(&robot.model, &mut data, &q, &mut poses);
+    body_poses_world(&robot.model, &mut data, &q, &mut poses).unwrap();
     world.check(&poses, &q)
 }
 

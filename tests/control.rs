@@ -337,7 +337,7 @@ fn tip_ik_reproduces_the_forward_kinematics() {
     let mut ik = TipIk::new(model.clone(), body, tip).unwrap();
     let q0 = DVector::from_row_slice(&[0.0, -0.3, 0.4]);
     let q1 = DVector::from_row_slice(&[0.5, 0.1, 0.2]);
-    let (p0, p1) = (ik.position(&q0), ik.position(&q1));
+    let (p0, p1) = (ik.position(&q0).unwrap(), ik.position(&q1).unwrap());
     let line = Quintic::new(
         DVector::from_column_slice(p0.as_slice()),
         DVector::from_column_slice(p1.as_slice()),
@@ -351,7 +351,7 @@ fn tip_ik_reproduces_the_forward_kinematics() {
         let t = 0.1 * k as f64;
         joint_ref.sample(t, &mut sj);
         line.sample(t, &mut st);
-        let p = ik.position(&sj.q);
+        let p = ik.position(&sj.q).unwrap();
         let err = (p - Vector3::new(st.q[0], st.q[1], st.q[2])).norm();
         // Spline interpolation between the 20 ms IK grid points: sub-millimetre.
         assert!(err < 1e-4, "t = {t}: tip off the line by {err:e} m");

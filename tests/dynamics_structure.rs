@@ -50,7 +50,7 @@ fn mass_matrix_is_symmetric_positive_definite_and_inverse_undoes_forward() {
         for _ in 0..20 {
             let (q, v) = random_state(&model, &mut rng);
             let tau = rng.vector(n, 50.0);
-            let m = kane::mass_matrix(&model, &mut data, &q).clone();
+            let m = kane::mass_matrix(&model, &mut data, &q).unwrap().clone();
             let asym = (&m - m.transpose()).abs().max();
             assert!(
                 asym <= 1e-9 * m.abs().max(),
@@ -85,8 +85,8 @@ fn mass_matrix_is_the_hessian_of_kinetic_energy() {
     let mut data = Data::new(&model);
     let mut rng = Lcg(11);
     let (q, v) = random_state(&model, &mut rng);
-    let m = kane::mass_matrix(&model, &mut data, &q).clone();
-    let t = kane::energy(&model, &mut data, &q, &v).kinetic;
+    let m = kane::mass_matrix(&model, &mut data, &q).unwrap().clone();
+    let t = kane::energy(&model, &mut data, &q, &v).unwrap().kinetic;
     assert_relative_eq!(t, 0.5 * v.dot(&(&m * &v)), max_relative = 1e-12);
 }
 
@@ -103,15 +103,19 @@ fn energy_is_conserved_without_damping_torque_or_stiffening() {
     let (q0, v0) = random_state(&model, &mut rng);
     let tau = DVector::zeros(model.dof());
     let mut data = Data::new(&model);
-    let e0 = kane::energy(&model, &mut data, &q0, &v0).total;
+    let e0 = kane::energy(&model, &mut data, &q0, &v0).unwrap().total;
     let mut drifts = Vec::new();
     for h in [1e-4, 5e-5] {
         let (mut q, mut v) = (q0.clone(), v0.clone());
         rk4(&model, &mut q, &mut v, &tau, h, (0.2 / h) as usize);
-        let e1 = kane::energy(&model, &mut data, &q, &v).total;
+        let e1 = kane::energy(&model, &mut data, &q, &v).unwrap().total;
         drifts.push((e1 - e0).abs());
     }
-    let scale = kane::energy(&model, &mut data, &q0, &v0).kinetic.abs() + 1.0;
+    let scale = kane::energy(&model, &mut data, &q0, &v0)
+        .unwrap()
+        .kinetic
+        .abs()
+        + 1.0;
     assert!(
         drifts[1] < 1e-7 * scale,
         "drift {:?} (energy scale {scale})",
@@ -132,8 +136,10 @@ fn composite_mass_matrix_equals_column_by_column_recursive_passes() {
         let mut data = Data::new(&model);
         for _ in 0..10 {
             let (q, _) = random_state(&model, &mut rng);
-            let a = kane::mass_matrix(&model, &mut data, &q).clone();
-            let b = kane::mass_matrix_by_columns(&model, &mut data, &q).clone();
+            let a = kane::mass_matrix(&model, &mut data, &q).unwrap().clone();
+            let b = kane::mass_matrix_by_columns(&model, &mut data, &q)
+                .unwrap()
+                .clone();
             let err = (&a - &b).abs().max();
             assert!(err <= 1e-10 * a.abs().max(), "{}: {err}", model.name);
         }
@@ -165,7 +171,40 @@ fn data_of_another_model_is_an_error() {
         e,
         flexkane::kane::DynamicsError::DataMismatch { .. }
     ));
+    // Every other entry point that takes a Data, too (they used to panic in the recursion).
+    use flexkane::kane::{self, DynamicsError};
+    let mismatch = |r: Result<(), DynamicsError>| {
+        assert!(
+            matches!(r, Err(DynamicsError::DataMismatch { .. })),
+            "{r:?}"
+        );
+    };
+    mismatch(kane::forward_kinematics(&a, &mut data_b, &z));
+    mismatch(kane::mass_matrix(&a, &mut data_b, &z).map(|_| ()));
+    mismatch(kane::mass_matrix_by_columns(&a, &mut data_b, &z).map(|_| ()));
+    mismatch(kane::bias_forces(&a, &mut data_b, &z, &z).map(|_| ()));
+    mismatch(kane::generalized_forces(&a, &mut data_b, &z, &z, &z).map(|_| ()));
+    mismatch(kane::energy(&a, &mut data_b, &z, &z).map(|_| ()));
+    mismatch(kane::linearize(&a, &mut data_b, &z, &[0]).map(|_| ()));
     let mut data_a = flexkane::kane::Data::new(&a);
     assert!(data_a.fits(&a) && !data_b.fits(&a));
     assert!(flexkane::kane::forward_dynamics(&a, &mut data_a, &z, &z, &z).is_ok());
+    // A state of the wrong length is a Dimension error naming the input.
+    let short = nalgebra::DVector::zeros(n - 1);
+    for (r, what) in [
+        (kane::mass_matrix(&a, &mut data_a, &short).map(|_| ()), "q"),
+        (kane::energy(&a, &mut data_a, &z, &short).map(|_| ()), "v"),
+        (kane::forward_kinematics(&a, &mut data_a, &short), "q"),
+    ] {
+        match r {
+            Err(DynamicsError::Dimension {
+                what: w,
+                got,
+                expected,
+            }) => {
+                assert_eq!((w, got, expected), (what, n - 1, n));
+            }
+            other => panic!("{other:?}"),
+        }
+    }
 }

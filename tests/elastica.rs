@@ -101,7 +101,7 @@ fn static_tip(model: &Model) -> (f64, f64) {
     let zero = DVector::zeros(n);
     let mut q = DVector::zeros(n);
     let residual = |data: &mut Data, q: &DVector<f64>| -> DVector<f64> {
-        let f = kane::generalized_forces(model, data, q, &zero, &zero);
+        let f = kane::generalized_forces(model, data, q, &zero, &zero).unwrap();
         DVector::from_iterator(modes.len(), modes.iter().map(|&i| f[i]))
     };
     for _ in 0..50 {

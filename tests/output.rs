@@ -149,7 +149,7 @@ fn write_states(model: &Model, path: &Path, rows: usize, seed: u64) -> Vec<Row> 
         let (mut q, mut v) = common::random_state(model, &mut rng);
         let mut tau = rng.vector(model.dof(), 50.0);
         let t = i as f64 * 1e-3;
-        let mut e = kane::energy(model, &mut data, &q, &v).total;
+        let mut e = kane::energy(model, &mut data, &q, &v).unwrap().total;
         match i {
             3 => {
                 q[0] = 1e-300;
@@ -506,7 +506,7 @@ fn fall(model: &Model, set: &[(&str, f64)], t_end: f64, dt: f64, h: f64, path: &
         if k > 0 {
             common::rk4(model, &mut q, &mut v, &tau, h, steps);
         }
-        let e = kane::energy(model, &mut data, &q, &v).total;
+        let e = kane::energy(model, &mut data, &q, &v).unwrap().total;
         w.write_row(k as f64 * dt, q.as_slice(), v.as_slice(), tau.as_slice(), e)
             .unwrap();
     }

@@ -264,7 +264,7 @@ fn check_fall(exe: &Path, flex: &str, t_end: &str, at: &[f64], screenshots: bool
                 .iter()
                 .map(|n| states.column(n).unwrap()[row]),
         );
-        forward_kinematics(&model, &mut data, &q);
+        forward_kinematics(&model, &mut data, &q).unwrap();
         for tip in tip_deflections(&model, &q) {
             let body = &model.bodies[tip.body];
             let name = &body.links[0].0;

@@ -62,7 +62,7 @@ fn check_fixture(name: &str) {
     };
     for (s, st) in fx["states"].as_array().unwrap().iter().enumerate() {
         let (q, v, tau) = (by_name(&st["q"]), by_name(&st["v"]), by_name(&st["tau"]));
-        let m = kane::mass_matrix(model, &mut data, &q).clone();
+        let m = kane::mass_matrix(model, &mut data, &q).unwrap().clone();
         let mref = st["mass_matrix"].as_array().unwrap();
         let scale = m.abs().max();
         for a in 0..n {
@@ -77,7 +77,7 @@ fn check_fixture(name: &str) {
                 );
             }
         }
-        let c = kane::bias_forces(model, &mut data, &q, &v).clone();
+        let c = kane::bias_forces(model, &mut data, &q, &v).unwrap().clone();
         let nle = by_name(&st["nle"]);
         let cs = nle.abs().max().max(1.0);
         for k in 0..n {

@@ -44,7 +44,7 @@ fn chain() -> Model {
 
 /// World positions of the quadrature points of every flexible link, and the rigid bodies' poses.
 fn points(model: &Model, data: &mut Data, q: &DVector<f64>) -> Vec<Vec<Vector3<f64>>> {
-    kane::forward_kinematics(model, data, q);
+    kane::forward_kinematics(model, data, q).unwrap();
     model
         .bodies
         .iter()
@@ -134,7 +134,7 @@ fn energies_equal_the_beam_integrals_of_the_foreshortened_field() {
     let mut data = Data::new(&model);
     for seed in [1, 2, 3] {
         let (q, v) = large_state(&model, seed);
-        let e = kane::energy(&model, &mut data, &q, &v);
+        let e = kane::energy(&model, &mut data, &q, &v).unwrap();
         let (kin, pot) = brute_energy(&model, &q, &v);
         assert_relative_eq!(e.kinetic, kin, max_relative = 1e-8);
         assert_relative_eq!(e.gravity, pot, max_relative = 1e-10, epsilon = 1e-10);
@@ -156,7 +156,7 @@ fn linear_kinematics_differs_from_the_field_by_the_foreshortening() {
     }
     let (q, v) = large_state(&model, 1);
     let mut data = Data::new(&lin);
-    let e = kane::energy(&lin, &mut data, &q, &v);
+    let e = kane::energy(&lin, &mut data, &q, &v).unwrap();
     let (kin, _) = brute_energy(&model, &q, &v);
     assert!(
         ((e.kinetic - kin) / kin).abs() > 1e-4,
@@ -170,7 +170,7 @@ fn payload_hangs_at_the_foreshortened_tip() {
     let model = chain();
     let mut data = Data::new(&model);
     let (q, _) = large_state(&model, 4);
-    kane::forward_kinematics(&model, &mut data, &q);
+    kane::forward_kinematics(&model, &mut data, &q).unwrap();
     let b2 = &model.bodies[2];
     let modes = b2.modes.as_ref().unwrap();
     let (ms, mn) = b2.mode_coords;
@@ -192,8 +192,10 @@ fn mass_matrix_is_consistent_with_the_recursive_pass_and_the_energy() {
     for model in [chain(), mixed_tree()] {
         let mut data = Data::new(&model);
         let (q, v) = large_state(&model, 7);
-        let m = kane::mass_matrix(&model, &mut data, &q).clone();
-        let mc = kane::mass_matrix_by_columns(&model, &mut data, &q).clone();
+        let m = kane::mass_matrix(&model, &mut data, &q).unwrap().clone();
+        let mc = kane::mass_matrix_by_columns(&model, &mut data, &q)
+            .unwrap()
+            .clone();
         let scale = m.amax();
         assert!(
             (&m - &mc).amax() < 1e-11 * scale,
@@ -201,7 +203,7 @@ fn mass_matrix_is_consistent_with_the_recursive_pass_and_the_energy() {
             model.name,
             (&m - &mc).amax()
         );
-        let t = kane::energy(&model, &mut data, &q, &v).kinetic;
+        let t = kane::energy(&model, &mut data, &q, &v).unwrap().kinetic;
         assert_relative_eq!(t, 0.5 * v.dot(&(&m * &v)), max_relative = 1e-12);
     }
 }
@@ -216,9 +218,9 @@ fn lagrange_bias(model: &Model, q: &DVector<f64>, v: &DVector<f64>) -> DVector<f
     for j in 0..n {
         let mut qp = q.clone();
         qp[j] += h;
-        let mp = kane::mass_matrix(model, &mut data, &qp).clone();
+        let mp = kane::mass_matrix(model, &mut data, &qp).unwrap().clone();
         qp[j] -= 2.0 * h;
-        let mm = kane::mass_matrix(model, &mut data, &qp).clone();
+        let mm = kane::mass_matrix(model, &mut data, &qp).unwrap().clone();
         dm.push((mp - mm) / (2.0 * h));
     }
     let mut mdot = nalgebra::DMatrix::zeros(n, n);
@@ -242,7 +244,9 @@ fn velocity_terms_are_those_of_lagrange_equations() {
         let mut data = Data::new(&model);
         for seed in [3, 9] {
             let (q, v) = large_state(&model, seed);
-            let c = kane::bias_forces(&model, &mut data, &q, &v).clone();
+            let c = kane::bias_forces(&model, &mut data, &q, &v)
+                .unwrap()
+                .clone();
             let cl = lagrange_bias(&model, &q, &v);
             let scale = cl.amax().max(1e-12);
             assert!(
@@ -319,7 +323,7 @@ fn what_a_link_carries_turns_with_a_cross_section_carried_without_twist() {
         for k in 0..mn {
             q[ms + k] = e0[k] * target / s0;
         }
-        kane::forward_kinematics(&model, &mut data, &q);
+        kane::forward_kinematics(&model, &mut data, &q).unwrap();
         let e = &q.as_slice()[ms..ms + mn];
         let exact = transported_frame(modes, e, 4000);
         // Body 2 sits on link 1's tip with joint j2 at zero: its frame relative to link 1 is the

@@ -436,7 +436,7 @@ fn mass_matrix<'py>(
     data.check(model)?;
     let d = &mut *data;
     read_vector(q, "q", &mut d.q)?;
-    let m = kane::mass_matrix(&model.model, &mut d.data, &d.q);
+    let m = kane::mass_matrix(&model.model, &mut d.data, &d.q).map_err(dyn_error)?;
     let n = m.nrows();
     let rows = Array2::from_shape_fn((n, n), |(i, j)| m[(i, j)]);
     Ok(rows.into_pyarray(py))
@@ -456,7 +456,7 @@ fn energy<'py>(
     let d = &mut *data;
     read_vector(q, "q", &mut d.q)?;
     read_vector(v, "v", &mut d.v)?;
-    let e = kane::energy(&model.model, &mut d.data, &d.q, &d.v);
+    let e = kane::energy(&model.model, &mut d.data, &d.q, &d.v).map_err(dyn_error)?;
     let out = PyDict::new(py);
     out.set_item("kinetic", e.kinetic)?;
     out.set_item("gravity", e.gravity)?;

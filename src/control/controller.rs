@@ -233,7 +233,7 @@ pub fn pd_gains(
     let rigid = rigid_model(model, true);
     check_len("theta", theta.len(), rigid.dof())?;
     let mut data = Data::new(&rigid);
-    let m = kane::mass_matrix(&rigid, &mut data, theta);
+    let m = kane::mass_matrix(&rigid, &mut data, theta)?;
     let n = rigid.dof();
     Ok(Gains {
         kp: DVector::from_fn(n, |i, _| m[(i, i)] * omega * omega),
@@ -286,7 +286,7 @@ pub fn static_equilibrium(
     let zero = DVector::zeros(n);
     let r = rows.len();
     for _ in 0..30 {
-        let f = kane::generalized_forces(model, &mut data, &q, &zero, &zero).clone();
+        let f = kane::generalized_forces(model, &mut data, &q, &zero, &zero)?.clone();
         let fr = DVector::from_iterator(r, rows.iter().map(|&c| f[c]));
         if fr.amax() < 1e-9 * (1.0 + f.amax()) {
             break;
@@ -296,9 +296,9 @@ pub fn static_equilibrium(
             let h = 1e-7 * (1.0 + q[u].abs());
             let qu = q[u];
             q[u] = qu + h;
-            let fp = kane::generalized_forces(model, &mut data, &q, &zero, &zero).clone();
+            let fp = kane::generalized_forces(model, &mut data, &q, &zero, &zero)?.clone();
             q[u] = qu - h;
-            let fm = kane::generalized_forces(model, &mut data, &q, &zero, &zero).clone();
+            let fm = kane::generalized_forces(model, &mut data, &q, &zero, &zero)?.clone();
             q[u] = qu;
             for (a, &c) in rows.iter().enumerate() {
                 jac[(a, b)] = (fp[c] - fm[c]) / (2.0 * h);
@@ -311,7 +311,7 @@ pub fn static_equilibrium(
             q[u] += dx[b];
         }
     }
-    let f = kane::generalized_forces(model, &mut data, &q, &zero, &zero);
+    let f = kane::generalized_forces(model, &mut data, &q, &zero, &zero)?;
     let hold = DVector::from_iterator(map.len(), map.actuated.iter().map(|&c| -f[c]));
     Ok((q, hold))
 }

@@ -25,7 +25,8 @@ pub fn gravity<'a>(
     // Zero speeds, borrowed from the workspace (the bias pass does not use `accel`).
     let mut v = std::mem::take(&mut data.accel);
     v.fill(0.0);
-    kane::bias_forces(model, data, q, &v);
+    let r = kane::bias_forces(model, data, q, &v).map(|_| ());
     data.accel = v;
+    r?;
     Ok(&data.bias)
 }

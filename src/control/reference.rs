@@ -23,7 +23,7 @@ use std::path::Path;
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::{check_finite, check_len, ControlError};
-use crate::kane::{self, Data};
+use crate::kane::{self, Data, DynamicsError};
 use crate::model::Model;
 
 /// A reference sample: desired positions, rates and accelerations.
@@ -484,18 +484,28 @@ impl TipIk {
     }
 
     /// World position of the point at joint angles `q` \[m\].
-    pub fn position(&mut self, q: &DVector<f64>) -> Vector3<f64> {
-        kane::forward_kinematics(&self.model, &mut self.data, q);
+    ///
+    /// # Errors
+    /// [`DynamicsError::Dimension`] for a `q` of the wrong length.
+    pub fn position(&mut self, q: &DVector<f64>) -> Result<Vector3<f64>, DynamicsError> {
+        kane::forward_kinematics(&self.model, &mut self.data, q)?;
         let b = &self.data.bodies[self.body];
-        b.pos_world + b.rot_world * self.point
+        Ok(b.pos_world + b.rot_world * self.point)
     }
 
     /// Joint angles placing the point at `target` [m, world], starting from `q` (updated in
     /// place). Returns the final residual \[m\] (≤ tolerance on success).
-    pub fn solve(&mut self, target: &Vector3<f64>, q: &mut DVector<f64>) -> f64 {
+    ///
+    /// # Errors
+    /// [`DynamicsError::Dimension`] for a `q` of the wrong length.
+    pub fn solve(
+        &mut self,
+        target: &Vector3<f64>,
+        q: &mut DVector<f64>,
+    ) -> Result<f64, DynamicsError> {
         let n = q.len();
         let mut jac = DMatrix::zeros(3, n);
-        let mut err = target - self.position(q);
+        let mut err = target - self.position(q)?;
         for _ in 0..self.max_iterations {
             if err.norm() <= self.tolerance {
                 break;
@@ -504,9 +514,9 @@ impl TipIk {
                 let h = 1e-7;
                 let qj = q[j];
                 q[j] = qj + h;
-                let p = self.position(q);
+                let p = self.position(q)?;
                 q[j] = qj - h;
-                let m = self.position(q);
+                let m = self.position(q)?;
                 q[j] = qj;
                 jac.set_column(j, &((p - m) / (2.0 * h)));
             }
@@ -516,9 +526,9 @@ impl TipIk {
                 break;
             };
             *q += jac.transpose() * y;
-            err = target - self.position(q);
+            err = target - self.position(q)?;
         }
-        err.norm()
+        Ok(err.norm())
     }
 
     /// A joint-space reference that makes the point follow `tip` (3 components: world x, y, z
@@ -543,7 +553,7 @@ impl TipIk {
             let t = t0 + (t1 - t0) * k as f64 / steps as f64;
             tip.sample(t, &mut s);
             let target = Vector3::new(s.q[0], s.q[1], s.q[2]);
-            let residual = self.solve(&target, &mut q);
+            let residual = self.solve(&target, &mut q)?;
             if residual > self.tolerance.max(1e-6) {
                 return Err(ControlError::Ik { t, residual });
             }

@@ -53,7 +53,7 @@ use nalgebra::{DMatrix, DVector, Matrix6, Vector3, Vector6};
 use flexkane_integrators::linalg::{cholesky_leading_in_place, cholesky_solve_leading};
 
 use super::data::Data;
-use super::dynamics::{generalized_forces, DynamicsError};
+use super::dynamics::DynamicsError;
 use crate::model::{JointKind, Model};
 
 /// Work arrays of the articulated-body algorithm for one model ([`forward_dynamics_aba`]).
@@ -263,7 +263,7 @@ pub fn forward_dynamics_aba_prescribed<'a>(
         });
     }
     // Right-hand side f = τ − c − k (positions, one recursive pass, elastic forces).
-    generalized_forces(model, data, q, v, tau);
+    super::dynamics::rhs(model, data, q, v, tau);
     aba.prescribed.fill(false);
     data.accel.fill(0.0);
     data.drive.fill(0.0);

@@ -206,10 +206,8 @@ impl Data {
     }
 
     /// True when this workspace was built for a model with `model`'s structure (bodies,
-    /// coordinates, modes per body): the algorithms that return a `Result` check it and
-    /// return [`crate::kane::DynamicsError::DataMismatch`] otherwise; the others
-    /// ([`crate::kane::mass_matrix`], [`crate::kane::bias_forces`], [`crate::kane::energy`],
-    /// [`crate::kane::forward_kinematics`]) expect it.
+    /// coordinates, modes per body): every algorithm of [`crate::kane`] that takes a `Data`
+    /// checks it and returns [`crate::kane::DynamicsError::DataMismatch`] otherwise.
     pub fn fits(&self, model: &Model) -> bool {
         self.bodies.len() == model.bodies.len()
             && self.mass.nrows() == model.dof()

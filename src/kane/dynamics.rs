@@ -69,13 +69,13 @@ pub enum DynamicsError {
 
 /// The checks of every entry point that returns a `Result`: `data` fits `model` and each input
 /// vector has the model's length.
-fn check_all(
+pub(crate) fn check_all(
     model: &Model,
     data: &Data,
-    inputs: [(&'static str, &DVector<f64>); 3],
+    inputs: &[(&'static str, &DVector<f64>)],
 ) -> Result<(), DynamicsError> {
     check_data(model, data)?;
-    for (what, x) in inputs {
+    for &(what, x) in inputs {
         check(model, what, x)?;
     }
     Ok(())
@@ -114,20 +114,34 @@ pub(crate) fn check(
 
 /// Compute the world pose of every body frame for coordinates `q` (read them with
 /// [`Data::pose_world`] or `data.bodies[i].{rot_world,pos_world}`).
-pub fn forward_kinematics(model: &Model, data: &mut Data, q: &DVector<f64>) {
+///
+/// # Errors
+/// [`DynamicsError::DataMismatch`] for a `data` of another model, [`DynamicsError::Dimension`]
+/// for a `q` of the wrong length.
+pub fn forward_kinematics(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+) -> Result<(), DynamicsError> {
+    check_all(model, data, &[("q", q)])?;
     rnea::positions(model, data, q);
+    Ok(())
 }
 
 /// Mass matrix `M(q)` into `data.mass` (symmetric positive definite for a well-posed model).
 /// Cost: one recursive pass per coordinate.
+///
+/// # Errors
+/// As [`forward_kinematics`].
 pub fn mass_matrix<'a>(
     model: &Model,
     data: &'a mut Data,
     q: &DVector<f64>,
-) -> &'a nalgebra::DMatrix<f64> {
+) -> Result<&'a nalgebra::DMatrix<f64>, DynamicsError> {
+    check_all(model, data, &[("q", q)])?;
     rnea::positions(model, data, q);
     fill_mass_matrix(model, data);
-    &data.mass
+    Ok(&data.mass)
 }
 
 fn fill_mass_matrix(model: &Model, data: &mut Data) {
@@ -139,11 +153,15 @@ fn fill_mass_matrix(model: &Model, data: &mut Data) {
 /// The mass matrix computed a second, independent way: column `j` is the recursive pass with
 /// `v = 0`, no gravity and `ẍ = e_j` (one pass per coordinate; slower). Used to test the
 /// composite algorithm of [`mass_matrix`].
+///
+/// # Errors
+/// As [`forward_kinematics`].
 pub fn mass_matrix_by_columns<'a>(
     model: &Model,
     data: &'a mut Data,
     q: &DVector<f64>,
-) -> &'a nalgebra::DMatrix<f64> {
+) -> Result<&'a nalgebra::DMatrix<f64>, DynamicsError> {
+    check_all(model, data, &[("q", q)])?;
     rnea::positions(model, data, q);
     let n = model.dof();
     let no = Pass {
@@ -161,7 +179,7 @@ pub fn mass_matrix_by_columns<'a>(
     data.zero = zero;
     data.unit = unit;
     add_rotor_inertia(model, data);
-    &data.mass
+    Ok(&data.mass)
 }
 
 fn add_rotor_inertia(model: &Model, data: &mut Data) {
@@ -178,15 +196,20 @@ fn add_rotor_inertia(model: &Model, data: &mut Data) {
 
 /// Velocity-product, gravity and geometric-stiffness generalized forces `c(q, v)` into
 /// `data.bias` (so that the inertia side of the equations is `M·ẍ + c`).
+///
+/// # Errors
+/// [`DynamicsError::DataMismatch`] for a `data` of another model, [`DynamicsError::Dimension`]
+/// for a `q` or `v` of the wrong length.
 pub fn bias_forces<'a>(
     model: &Model,
     data: &'a mut Data,
     q: &DVector<f64>,
     v: &DVector<f64>,
-) -> &'a DVector<f64> {
+) -> Result<&'a DVector<f64>, DynamicsError> {
+    check_all(model, data, &[("q", q), ("v", v)])?;
     rnea::positions(model, data, q);
     compute_bias(model, data, v);
-    &data.bias
+    Ok(&data.bias)
 }
 
 fn compute_bias(model: &Model, data: &mut Data, v: &DVector<f64>) {
@@ -243,16 +266,32 @@ fn add_elastic(model: &Model, q: &DVector<f64>, v: &DVector<f64>, out: &mut DVec
 }
 
 /// Right-hand side `f = τ − c − k` into `data.force` (also fills `data.bias`).
+///
+/// # Errors
+/// [`DynamicsError::DataMismatch`] for a `data` of another model, [`DynamicsError::Dimension`]
+/// for a `q`, `v` or `tau` of the wrong length.
 pub fn generalized_forces<'a>(
     model: &Model,
     data: &'a mut Data,
     q: &DVector<f64>,
     v: &DVector<f64>,
     tau: &DVector<f64>,
-) -> &'a DVector<f64> {
+) -> Result<&'a DVector<f64>, DynamicsError> {
+    check_all(model, data, &[("q", q), ("v", v), ("tau", tau)])?;
+    rhs(model, data, q, v, tau);
+    Ok(&data.force)
+}
+
+/// [`generalized_forces`] for inputs already checked.
+pub(crate) fn rhs(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    tau: &DVector<f64>,
+) {
     rnea::positions(model, data, q);
     compute_force(model, data, q, v, tau);
-    &data.force
 }
 
 fn compute_force(
@@ -279,7 +318,7 @@ pub fn forward_dynamics<'a>(
     v: &DVector<f64>,
     tau: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, DynamicsError> {
-    check_all(model, data, [("q", q), ("v", v), ("tau", tau)])?;
+    check_all(model, data, &[("q", q), ("v", v), ("tau", tau)])?;
     rnea::positions(model, data, q);
     fill_mass_matrix(model, data);
     compute_force(model, data, q, v, tau);
@@ -310,7 +349,7 @@ pub fn forward_dynamics_prescribed<'a>(
     tau: &DVector<f64>,
     prescribed: &[(usize, f64)],
 ) -> Result<&'a DVector<f64>, DynamicsError> {
-    check_all(model, data, [("q", q), ("v", v), ("tau", tau)])?;
+    check_all(model, data, &[("q", q), ("v", v), ("tau", tau)])?;
     let n = model.dof();
     if let Some(&(bad, _)) = prescribed.iter().find(|(c, _)| *c >= n) {
         return Err(DynamicsError::Dimension {
@@ -378,7 +417,7 @@ pub fn inverse_dynamics<'a>(
     v: &DVector<f64>,
     a: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, DynamicsError> {
-    check_all(model, data, [("q", q), ("v", v), ("a", a)])?;
+    check_all(model, data, &[("q", q), ("v", v), ("a", a)])?;
     rnea::positions(model, data, q);
     compute_bias(model, data, v);
     let zero = std::mem::take(&mut data.zero);

@@ -4,6 +4,7 @@ use nalgebra::{DVector, Vector3};
 use serde::Serialize;
 
 use super::data::Data;
+use super::dynamics::DynamicsError;
 use super::rnea::{self, Pass};
 use crate::model::Model;
 
@@ -28,7 +29,17 @@ pub struct Energy {
 /// stiffness is part of the kinematics and `total` is an invariant of an undamped, unforced
 /// motion. With `kinematics: linear` and the `geometric_stiffening` add-on, that add-on has no
 /// potential and `total` is not an invariant; with it off, it is.
-pub fn energy(model: &Model, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>) -> Energy {
+///
+/// # Errors
+/// [`DynamicsError::DataMismatch`] for a `data` of another model, [`DynamicsError::Dimension`]
+/// for a `q` or `v` of the wrong length.
+pub fn energy(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+) -> Result<Energy, DynamicsError> {
+    super::dynamics::check_all(model, data, &[("q", q), ("v", v)])?;
     rnea::positions(model, data, q);
     let zero = std::mem::take(&mut data.zero);
     rnea::pass(
@@ -78,13 +89,13 @@ pub fn energy(model: &Model, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>
             }
         }
     }
-    Energy {
+    Ok(Energy {
         kinetic,
         gravity,
         bending,
         joint_springs: springs,
         total: kinetic + gravity + bending + springs,
-    }
+    })
 }
 
 /// Elastic deflection of a flexible link's tip (x = L) relative to its undeformed neutral axis.

@@ -63,18 +63,18 @@ pub fn linearize(
     data: &mut Data,
     q: &DVector<f64>,
     coordinates: &[usize],
-) -> Linearization {
+) -> Result<Linearization, DynamicsError> {
     let n = model.dof();
     let zero = DVector::zeros(n);
-    let m_full = dynamics::mass_matrix(model, data, q).clone();
+    let m_full = dynamics::mass_matrix(model, data, q)?.clone();
     let mut k_full = DMatrix::zeros(n, n);
     let mut qp = q.clone();
     for &j in coordinates {
         let h = 1e-6 * (1.0 + q[j].abs());
         qp[j] = q[j] + h;
-        let fp = dynamics::generalized_forces(model, data, &qp, &zero, &zero).clone();
+        let fp = dynamics::generalized_forces(model, data, &qp, &zero, &zero)?.clone();
         qp[j] = q[j] - h;
-        let fm = dynamics::generalized_forces(model, data, &qp, &zero, &zero).clone();
+        let fm = dynamics::generalized_forces(model, data, &qp, &zero, &zero)?.clone();
         qp[j] = q[j];
         // f = τ − c − k, so K = −∂f/∂q.
         k_full.set_column(j, &((fm - fp) / (2.0 * h)));
@@ -83,11 +83,11 @@ pub fn linearize(
     let mass = DMatrix::from_fn(r, r, |a, b| m_full[(coordinates[a], coordinates[b])]);
     let kr = DMatrix::from_fn(r, r, |a, b| k_full[(coordinates[a], coordinates[b])]);
     let stiffness = (&kr + kr.transpose()) * 0.5;
-    Linearization {
+    Ok(Linearization {
         coordinates: coordinates.to_vec(),
         mass,
         stiffness,
-    }
+    })
 }
 
 /// Natural modes at `q` (at rest), ascending in frequency.
@@ -98,7 +98,7 @@ pub fn natural_modes(
     motors: Motors,
 ) -> Result<Vec<NaturalMode>, DynamicsError> {
     let coords = free_coordinates(model, motors);
-    let lin = linearize(model, data, q, &coords);
+    let lin = linearize(model, data, q, &coords)?;
     modes_of(model, &lin)
 }
 

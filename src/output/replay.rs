@@ -105,6 +105,9 @@ pub enum ReplayError {
     /// The run directory does not hold what a replay needs (names the file and what is wrong).
     #[error("{0}")]
     Input(String),
+    /// The recorded states do not fit the robot (a dynamics evaluation refused them).
+    #[error("{0}")]
+    Dynamics(#[from] crate::kane::DynamicsError),
 }
 
 /// Build the replay of the run in `run_dir` and write it (see the [module docs](self)).
@@ -258,7 +261,7 @@ pub fn build_replay(
         for (k, col) in q_index.iter().enumerate() {
             q[k] = col[r];
         }
-        crate::kane::forward_kinematics(model, &mut data, &q);
+        crate::kane::forward_kinematics(model, &mut data, &q)?;
         push_poses(model, &data, &mut poses);
         let qs = q.as_slice();
         for (i, m) in &flex {
@@ -312,7 +315,7 @@ pub fn build_replay(
             for (k, col) in cols.iter().enumerate() {
                 rq[k] = col[r];
             }
-            crate::kane::forward_kinematics(&rigid, &mut rdata, &rq);
+            crate::kane::forward_kinematics(&rigid, &mut rdata, &rq)?;
             push_poses(&rigid, &rdata, &mut gp);
             shown += 1;
         }
@@ -1080,7 +1083,7 @@ fn read_reference(
         let Some(r) = nearest_row(&times, t) else {
             break;
         };
-        crate::kane::forward_kinematics(&rigid, &mut data, &qs[r]);
+        crate::kane::forward_kinematics(&rigid, &mut data, &qs[r])?;
         let p = data.pose_world(last).transform_point(&tool.into());
         pts.extend([p.x as f32, p.y as f32, p.z as f32]);
     }

@@ -63,16 +63,20 @@ pub fn mesh_resolver<'a>(
 
 /// World poses of every body frame at `q` (deflection of flexible parents included) into `out`
 /// (`model.bodies.len()` entries). Runs [`kane::forward_kinematics`] on `data`.
+///
+/// # Errors
+/// As [`kane::forward_kinematics`] (a `data` of another model, a `q` of the wrong length).
 pub fn body_poses_world(
     model: &Model,
     data: &mut Data,
     q: &DVector<f64>,
     out: &mut [Isometry3<f64>],
-) {
-    kane::forward_kinematics(model, data, q);
+) -> Result<(), kane::DynamicsError> {
+    kane::forward_kinematics(model, data, q)?;
     for (i, p) in out.iter_mut().enumerate() {
         *p = data.pose_world(i);
     }
+    Ok(())
 }
 
 /// Checks a robot at the samples of a run; see the module docs for the outputs.
@@ -136,7 +140,7 @@ impl<'m> CollisionMonitor<'m> {
     /// the CSV. Returns [`Flow::Stop`] when a contact is found and `stop_on_collision` is set
     /// ([`CollisionMonitor::stop_reason`] then says which pair).
     pub fn sample(&mut self, t: f64, q: &DVector<f64>) -> Result<Flow, JobError> {
-        body_poses_world(self.model, &mut self.data, q, &mut self.poses);
+        body_poses_world(self.model, &mut self.data, q, &mut self.poses)?;
         let report = self.world.check(&self.poses, q);
         self.tracker.record(t, report);
         if report.colliding.is_empty() {

@@ -21,4 +21,7 @@ pub enum JobError {
     /// An output file could not be written.
     #[error("{0}")]
     Output(String),
+    /// A dynamics evaluation refused its inputs (e.g. a state of the wrong length).
+    #[error("{0}")]
+    Dynamics(#[from] crate::kane::DynamicsError),
 }

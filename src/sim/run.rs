@@ -164,7 +164,9 @@ fn run_driver(
             q.copy_from(&s.y.rows(0, n));
             v.copy_from(&s.y.rows(n, n));
             lock(&input).torques(s.t, &q, &v, &mut tau);
-            let e = kane::energy(model, &mut energy_data, &q, &v).total;
+            let e = kane::energy(model, &mut energy_data, &q, &v)
+                .expect("the energy workspace and the samples are the model's")
+                .total;
             let e_ref = *e0.get_or_insert(e);
             e_dev = e_dev.max((e - e_ref).abs());
             e_last = e;

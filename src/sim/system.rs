@@ -241,6 +241,16 @@ impl<'m> RobotSystem<'m> {
 }
 
 /// Constant stiffness and damping matrices of the linear elastic parts.
+/// A dynamics failure as the integrators see it (the mass matrix's pivot kept typed).
+fn system_error(e: DynamicsError) -> SystemError {
+    match e {
+        DynamicsError::NotPositiveDefinite { index, name, pivot } => {
+            SystemError::NotPositiveDefinite { index, name, pivot }
+        }
+        other => SystemError::InvalidState(other.to_string()),
+    }
+}
+
 fn linear_tangents(model: &Model) -> (DMatrix<f64>, DMatrix<f64>) {
     let n = model.dof();
     let mut k = DMatrix::zeros(n, n);
@@ -309,12 +319,7 @@ impl SecondOrderSystem for RobotSystem<'_> {
                 &self.held_accel,
             )
         };
-        let acc = r.map_err(|e| match e {
-            DynamicsError::NotPositiveDefinite { index, name, pivot } => {
-                SystemError::NotPositiveDefinite { index, name, pivot }
-            }
-            other => SystemError::InvalidState(other.to_string()),
-        })?;
+        let acc = r.map_err(system_error)?;
         a.copy_from(acc);
         self.finite("acceleration", a)
     }
@@ -326,7 +331,7 @@ impl SecondOrderSystem for RobotSystem<'_> {
         m: &mut DMatrix<f64>,
     ) -> Result<(), SystemError> {
         self.finite("position", q)?;
-        m.copy_from(kane::mass_matrix(&self.model, &mut self.data, q));
+        m.copy_from(kane::mass_matrix(&self.model, &mut self.data, q).map_err(system_error)?);
         for (c, _) in &self.held {
             m.row_mut(*c).fill(0.0);
             m.column_mut(*c).fill(0.0);
@@ -345,17 +350,14 @@ impl SecondOrderSystem for RobotSystem<'_> {
         self.finite("position", q)?;
         self.finite("speed", v)?;
         lock(&self.input).torques(t, q, v, &mut self.tau);
-        f.copy_from(kane::generalized_forces(
-            &self.model,
-            &mut self.data,
-            q,
-            v,
-            &self.tau,
-        ));
+        f.copy_from(
+            kane::generalized_forces(&self.model, &mut self.data, q, v, &self.tau)
+                .map_err(system_error)?,
+        );
         if !self.held.is_empty() {
             self.update_held(t);
             // f_f −= M_fp a_p; f_p = a_p.
-            kane::mass_matrix(&self.model, &mut self.data, q);
+            kane::mass_matrix(&self.model, &mut self.data, q).map_err(system_error)?;
             for &(c, ap) in &self.held_accel {
                 if ap != 0.0 {
                     for i in 0..f.len() {

@@ -430,7 +430,9 @@ pub fn run_tracking(
         if let Some(p) = opts.progress.as_mut() {
             p(smp.t, s.duration);
         }
-        let e = crate::kane::energy(&model, &mut energy_data, smp.q, smp.v).total;
+        let e = crate::kane::energy(&model, &mut energy_data, smp.q, smp.v)
+            .expect("the energy workspace and the samples are the model's")
+            .total;
         if let Err(err) = states.write_row(
             smp.t,
             smp.q.as_slice(),

@@ -118,7 +118,9 @@ pub fn run(args: &CollideArgs) -> ExitCode {
     }
     let mut data = Data::new(model);
     let mut poses = vec![Isometry3::identity(); model.bodies.len()];
-    body_poses_world(model, &mut data, &q, &mut poses);
+    if let Err(e) = body_poses_world(model, &mut data, &q, &mut poses) {
+        return invalid(format!("error: {e}"));
+    }
     let warnings = world.warnings().to_vec();
     let report = match world.try_check(&poses, &q) {
         Ok(r) => r,

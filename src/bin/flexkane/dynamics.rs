@@ -155,12 +155,16 @@ pub fn run_dynamics(args: &DynamicsArgs) -> ExitCode {
         Ok(a) => a.clone(),
         Err(e) => return invalid(format!("error: {e}")),
     };
+    let energy = match kane::energy(&model, &mut data, &q, &v) {
+        Ok(e) => e,
+        Err(e) => return invalid(format!("error: {e}")),
+    };
     let mut out = json!({
         "coordinates": model.coordinates.names,
         "mass_matrix": rows(&data.mass),
         "force": data.force.as_slice(),
         "accel": accel.as_slice(),
-        "energy": kane::energy(&model, &mut data, &q, &v),
+        "energy": energy,
         "gravity": model.gravity.as_slice(),
     });
     if let Some(p) = &args.accel {
