@@ -304,9 +304,10 @@ pub fn static_equilibrium(
                 jac[(a, b)] = (fp[c] - fm[c]) / (2.0 * h);
             }
         }
-        let dx = jac.lu().solve(&(-fr)).ok_or_else(|| {
-            ControlError::Dynamics("static equilibrium: singular stiffness".into())
-        })?;
+        let dx = jac
+            .lu()
+            .solve(&(-fr))
+            .ok_or(ControlError::SingularEquilibrium)?;
         for (b, &u) in unknowns.iter().enumerate() {
             q[u] += dx[b];
         }
@@ -360,8 +361,7 @@ impl Controller for MotorPd {
         m: &Measurement,
         out: &mut DVector<f64>,
     ) -> Result<(), ControlError> {
-        let g = kane::inverse_dynamics(&self.rigid, &mut self.data, &s.q, &self.zero, &self.zero)
-            .map_err(|e| ControlError::Dynamics(e.to_string()))?;
+        let g = kane::inverse_dynamics(&self.rigid, &mut self.data, &s.q, &self.zero, &self.zero)?;
         let (p, pv) = m.motor_angles();
         for i in 0..self.map.len() {
             let gi = g[self.map.joint[i]];
@@ -429,8 +429,7 @@ impl Controller for ComputedTorque {
                 s.a[i] + self.gains.kd[i] * (s.v[i] - pv[i]) + self.gains.kp[i] * (s.q[i] - p[i]);
         }
         let tau =
-            kane::inverse_dynamics(&self.rigid, &mut self.data, &self.p, &self.pv, &self.a_cmd)
-                .map_err(|e| ControlError::Dynamics(e.to_string()))?;
+            kane::inverse_dynamics(&self.rigid, &mut self.data, &self.p, &self.pv, &self.a_cmd)?;
         for i in 0..self.map.len() {
             out[i] = tau[self.map.joint[i]];
         }
@@ -497,9 +496,13 @@ impl FlexibleFeedforward {
         for (k, dt) in [-h, 0.0, h].into_iter().enumerate() {
             reference.sample(t + dt, &mut self.s);
             // The link model is rigid: one coordinate per joint.
-            let tau =
-                kane::inverse_dynamics(&self.link, &mut self.data, &self.s.q, &self.s.v, &self.s.a)
-                    .map_err(|e| ControlError::Dynamics(e.to_string()))?;
+            let tau = kane::inverse_dynamics(
+                &self.link,
+                &mut self.data,
+                &self.s.q,
+                &self.s.v,
+                &self.s.a,
+            )?;
             for i in 0..nj {
                 self.tau[k][i] = tau[self.map.joint[i]];
             }

@@ -91,9 +91,14 @@ pub enum ControlError {
     /// The QP could not be set up (clarabel rejected the data).
     #[error("allocation QP setup failed: {0}")]
     QpSetup(String),
-    /// A dynamics evaluation failed.
+    /// A dynamics evaluation failed (the typed cause: a mass matrix not positive definite with
+    /// its coordinate and pivot, a state of the wrong length, …).
     #[error("dynamics: {0}")]
-    Dynamics(String),
+    Dynamics(#[from] crate::kane::DynamicsError),
+    /// The static-equilibrium solve met a singular tangent stiffness (the robot has a
+    /// configuration-independent direction, e.g. an unloaded free joint, on its unknowns).
+    #[error("static equilibrium: singular tangent stiffness")]
+    SingularEquilibrium,
     /// The controller returned a NaN or infinite output.
     #[error(
         "controller \"{controller}\" returned a non-finite output for joint {joint} at t = {t} s"
@@ -106,12 +111,6 @@ pub enum ControlError {
         /// Time of the tick \[s\].
         t: f64,
     },
-}
-
-impl From<crate::kane::DynamicsError> for ControlError {
-    fn from(e: crate::kane::DynamicsError) -> Self {
-        ControlError::Dynamics(e.to_string())
-    }
 }
 
 /// The moving joints of a model in tree order, with their coordinate indices.

@@ -117,8 +117,7 @@ impl Shaper {
         min_hz: f64,
     ) -> Result<(Shaper, Vec<f64>), ControlError> {
         let mut data = Data::new(model);
-        let modes = kane::natural_modes(model, &mut data, q, Motors::Locked)
-            .map_err(|e| ControlError::Dynamics(e.to_string()))?;
+        let modes = kane::natural_modes(model, &mut data, q, Motors::Locked)?;
         let freqs: Vec<f64> = modes
             .iter()
             .map(|m| m.frequency_hz)

@@ -47,7 +47,7 @@ use super::error::JobError;
 pub use super::spec::CollisionConfig;
 use super::status::StopReason;
 use crate::collision::tracker::ClearanceTracker;
-use crate::collision::{CollisionError, CollisionWorld};
+use crate::collision::CollisionWorld;
 use crate::io::resolve_mesh_path;
 use crate::kane::{self, Data};
 use crate::model::Model;
@@ -101,7 +101,7 @@ impl<'m> CollisionMonitor<'m> {
     /// `config`, and create `csv_path` with its header. Warnings (meshes replaced by boxes with
     /// `no_meshes`) go to the summary entry, not to the terminal.
     ///
-    /// Errors: [`JobError::Input`] for geometry or environment errors (a missing mesh names the
+    /// Errors: [`JobError::Collision`] for geometry or environment errors (a missing mesh names the
     /// file and the link), [`JobError::Output`] when the CSV cannot be created.
     pub fn new(
         model: &'m Model,
@@ -111,11 +111,9 @@ impl<'m> CollisionMonitor<'m> {
         config: &CollisionConfig,
         csv_path: &Path,
     ) -> Result<Self, JobError> {
-        let input = |e: CollisionError| JobError::Input(format!("error: collision: {e}"));
-        let env = config.environment().map_err(input)?;
+        let env = config.environment()?;
         let resolve = mesh_resolver(urdf_dir, package_paths);
-        let world =
-            CollisionWorld::new(model, urdf, &env, &resolve, config.options()).map_err(input)?;
+        let world = CollisionWorld::new(model, urdf, &env, &resolve, config.options())?;
         let output = |e: std::io::Error| JobError::Output(format!("{}: {e}", csv_path.display()));
         let file = File::create(csv_path).map_err(output)?;
         let mut out = BufWriter::new(file);

@@ -24,4 +24,15 @@ pub enum JobError {
     /// A dynamics evaluation refused its inputs (e.g. a state of the wrong length).
     #[error("{0}")]
     Dynamics(#[from] crate::kane::DynamicsError),
+    /// The integrator settings do not fit this system (e.g. a per-component atol of the wrong
+    /// length).
+    #[error("error: integrator: {0}")]
+    Integrator(#[from] flexkane_integrators::SettingsError),
+    /// The collision geometry or environment could not be built (a missing mesh names the
+    /// file).
+    #[error("error: collision: {0}")]
+    Collision(#[from] crate::collision::CollisionError),
+    /// The initial state names a coordinate the model does not have, or has a bad value.
+    #[error("{0}")]
+    State(#[from] crate::state::StateError),
 }

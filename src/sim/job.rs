@@ -254,8 +254,7 @@ fn run_model(
                 None => Flow::Continue,
             }
         },
-    )
-    .map_err(|e| JobError::Input(format!("error: integrator: {e}")))?;
+    )?;
     if let Some(e) = write_error {
         return Err(JobError::Output(e));
     }
@@ -343,9 +342,7 @@ pub fn run_scenario(s: &Scenario, mut opts: JobOptions<'_>) -> Result<JobResult,
         .as_ref()
         .map(|p| p.display().to_string())
         .unwrap_or_else(|| "scenario".into());
-    let (q0, v0) = named
-        .to_vectors(&model, &format!("{origin}: initial"))
-        .map_err(|e| JobError::Input(e.to_string()))?;
+    let (q0, v0) = named.to_vectors(&model, &format!("{origin}: initial"))?;
     let settings = serde_json::to_value(&s.integrator).unwrap_or_default();
     let inputs = SummaryInputs {
         robot: s.robot.clone(),

@@ -255,9 +255,7 @@ impl TrackPlan {
             q: s.initial.q.clone(),
             v: s.initial.v.clone(),
         };
-        let (q_given, v0) = named
-            .to_vectors(model, "initial")
-            .map_err(|e| JobError::Input(e.to_string()))?;
+        let (q_given, v0) = named.to_vectors(model, "initial")?;
         let map = JointMap::new(model);
         let theta0 = DVector::from_iterator(map.len(), map.joint.iter().map(|&c| q_given[c]));
         let (q0, _) = static_equilibrium(model, &theta0).map_err(input_err)?;
