@@ -1,0 +1,78 @@
+//! Cost of what an implicit step asks of a robot, per call, on the paper's robot with the
+//! defaults (`paper_flex_defaults.yaml`: second-order kinematics, 3 clamped-mass modes per
+//! direction, 18 coordinates, first-order state of 36) and on the flexible UR5
+//! (`ur5_flex_links.yaml`, 20 coordinates):
+//!
+//! - `f`: one evaluation of y' = f(t, y) = [v; M⁻¹(q)·f(q, v)] through the integrators'
+//!   `SystemHandle` (what every Newton iteration and stage costs);
+//! - `jacobian`: the Jacobian radau5 and the structural methods use,
+//!   J = [[0, I], [−M⁻¹K, −M⁻¹C]] from the mass matrix and the robot's linear-elastic tangents
+//!   (one mass matrix, one factorization, 2n right-hand sides);
+//! - `jacobian_exact`: the exact Jacobian by forward differences of f (2n + 1 evaluations), what
+//!   rodas uses for the robots (their tangents are partial) and what an exact Newton would cost.
+//!
+//! At a state away from rest (every coordinate and speed non-zero), so that no term vanishes.
+use criterion::{criterion_group, criterion_main, Criterion};
+use flexkane::sim::RobotSystem;
+use flexkane_integrators::system::SystemHandle;
+use nalgebra::{DMatrix, DVector};
+use std::hint::black_box;
+
+fn load(urdf: &str, flex: &str) -> flexkane::Model {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let opts = flexkane::io::LoadOptions {
+        flexibility: Some(root.join(flex)),
+        ..Default::default()
+    };
+    flexkane::io::load_robot(&root.join(urdf), &opts)
+        .expect("bundled robot")
+        .model
+}
+
+fn bench(c: &mut Criterion) {
+    for (name, urdf, flex) in [
+        (
+            "paper_defaults",
+            "robots/paper/paper.urdf",
+            "robots/paper/paper_flex_defaults.yaml",
+        ),
+        (
+            "ur5_flexible_joints_links",
+            "robots/ur5_flex/ur5.urdf",
+            "robots/ur5_flex/ur5_flex_links.yaml",
+        ),
+    ] {
+        let model = load(urdf, flex);
+        let n = model.dof();
+        // Small deflections and speeds: 1e-2 rad / m scaled per coordinate.
+        let y = DVector::from_fn(2 * n, |i, _| 1e-2 * (0.3 + 0.7 * ((i as f64) * 1.3).sin()));
+        let mut system = RobotSystem::new(&model);
+        let mut handle = SystemHandle::second_order(&mut system);
+        let mut f0 = DVector::zeros(2 * n);
+        handle.rhs(0.0, &y, &mut f0).expect("f at the bench state");
+        let mut dy = DVector::zeros(2 * n);
+        let mut jac = DMatrix::zeros(2 * n, 2 * n);
+        let mut group = c.benchmark_group(format!("jacobian/{name}"));
+        group.bench_function("f", |b| {
+            b.iter(|| handle.rhs(0.0, black_box(&y), &mut dy).unwrap())
+        });
+        group.bench_function("jacobian", |b| {
+            b.iter(|| {
+                handle
+                    .jacobian(0.0, black_box(&y), Some(&f0), &mut jac)
+                    .unwrap()
+            })
+        });
+        group.bench_function("jacobian_exact", |b| {
+            b.iter(|| {
+                handle
+                    .jacobian_exact(0.0, black_box(&y), Some(&f0), &mut jac)
+                    .unwrap()
+            })
+        });
+        group.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
