@@ -3,6 +3,7 @@
 //! direction, 18 coordinates, first-order state of 36) and on the flexible UR5
 //! (`ur5_flex_links.yaml`, 20 coordinates):
 //!
+//! - `forward_dynamics`: `kane::forward_dynamics` alone at the same state;
 //! - `f`: one evaluation of y' = f(t, y) = [v; M⁻¹(q)·f(q, v)] through the integrators'
 //!   `SystemHandle` (what every Newton iteration and stage costs);
 //! - `jacobian`: the Jacobian radau5 and the structural methods use,
@@ -53,6 +54,16 @@ fn bench(c: &mut Criterion) {
         let mut dy = DVector::zeros(2 * n);
         let mut jac = DMatrix::zeros(2 * n, 2 * n);
         let mut group = c.benchmark_group(format!("jacobian/{name}"));
+        // The same state through `kane::forward_dynamics` alone (no system around it).
+        let (q, v) = (y.rows(0, n).into_owned(), y.rows(n, n).into_owned());
+        let tau = DVector::zeros(n);
+        let mut data = flexkane::kane::Data::new(&model);
+        group.bench_function("forward_dynamics", |b| {
+            b.iter(|| {
+                flexkane::kane::forward_dynamics(&model, &mut data, black_box(&q), &v, &tau)
+                    .unwrap();
+            })
+        });
         group.bench_function("f", |b| {
             b.iter(|| handle.rhs(0.0, black_box(&y), &mut dy).unwrap())
         });
