@@ -13,22 +13,14 @@
 //!   rodas uses for the robots (their tangents are partial) and what an exact Newton would cost.
 //!
 //! At a state away from rest (every coordinate and speed non-zero), so that no term vanishes.
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexkane::sim::RobotSystem;
 use flexkane_integrators::system::SystemHandle;
 use nalgebra::{DMatrix, DVector};
 use std::hint::black_box;
-
-fn load(urdf: &str, flex: &str) -> flexkane::Model {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let opts = flexkane::io::LoadOptions {
-        flexibility: Some(root.join(flex)),
-        ..Default::default()
-    };
-    flexkane::io::load_robot(&root.join(urdf), &opts)
-        .expect("bundled robot")
-        .model
-}
 
 fn bench(c: &mut Criterion) {
     for (name, urdf, flex) in [
@@ -43,7 +35,7 @@ fn bench(c: &mut Criterion) {
             "robots/ur5_flex/ur5_flex_links.yaml",
         ),
     ] {
-        let model = load(urdf, flex);
+        let model = common::bundled(urdf, Some(flex));
         let n = model.dof();
         // Small deflections and speeds: 1e-2 rad / m scaled per coordinate.
         let y = DVector::from_fn(2 * n, |i, _| 1e-2 * (0.3 + 0.7 * ((i as f64) * 1.3).sin()));

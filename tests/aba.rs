@@ -21,18 +21,6 @@ use std::alloc::System;
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
-fn load(urdf: &str, flex: Option<&str>) -> Model {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let opts = flexkane::io::LoadOptions {
-        flexibility: flex.map(|f| root.join(f)),
-        package_paths: vec![root.join("robots")],
-        require_meshes: false,
-    };
-    flexkane::io::load_robot(&root.join(urdf), &opts)
-        .expect("bundled robot")
-        .model
-}
-
 /// Every bundled robot (with each of its flexibility files).
 fn robots() -> Vec<(&'static str, Model)> {
     [
@@ -75,7 +63,7 @@ fn robots() -> Vec<(&'static str, Model)> {
         ),
     ]
     .into_iter()
-    .map(|(name, urdf, flex)| (name, load(urdf, flex)))
+    .map(|(name, urdf, flex)| (name, bundled(urdf, flex)))
     .collect()
 }
 
@@ -298,33 +286,6 @@ fn agrees_on_random_trees() {
     println!("random trees: worst {total:.2e}");
 }
 
-/// The benches' chain: N flexible links on flexible joints, 2 modes per direction.
-fn chain(n: usize) -> Model {
-    let mut b = ModelBuilder::new("chain");
-    b.root("base", RigidInertia::zero());
-    for i in 0..n {
-        let origin = if i == 0 {
-            at(0.0, 0.0, 0.0)
-        } else {
-            at(1.0, 0.0, 0.0)
-        };
-        let axis = if i % 2 == 0 {
-            Vector3::y()
-        } else {
-            Vector3::z()
-        };
-        let j = flexible(
-            Joint::revolute(&format!("j{i}"), origin, axis),
-            1.33e6,
-            100.0,
-            1e-3,
-        );
-        let beam = Beam::along_x(1.0, 500.0, 2.0, 2, 2);
-        b.add_body(BodySpec::new(&format!("l{i}"), i, j, rod(2.0, 1.0)).with_beam(beam));
-    }
-    b.build().unwrap()
-}
-
 /// Normwise backward error `‖M·ẍ − f‖∞ / (‖M‖∞·‖ẍ‖∞ + ‖f‖∞)` of an acceleration.
 fn backward_error(m: &DMatrix<f64>, f: &DVector<f64>, x: &DVector<f64>) -> f64 {
     let norm_m = m
@@ -342,11 +303,11 @@ fn backward_error(m: &DMatrix<f64>, f: &DVector<f64>, x: &DVector<f64>) -> f64 {
 #[test]
 fn agrees_on_long_chains_and_many_modes() {
     let models = [
-        ("chain 2", chain(2), true),
-        ("chain 6", chain(6), true),
-        ("chain 12", chain(12), false),
-        ("chain 24", chain(24), false),
-        ("chain 48", chain(48), false),
+        ("chain 2", flexible_chain(2), true),
+        ("chain 6", flexible_chain(6), true),
+        ("chain 12", flexible_chain(12), false),
+        ("chain 24", flexible_chain(24), false),
+        ("chain 48", flexible_chain(48), false),
         ("paper 16 modes", paper(16, false), false),
     ];
     for (name, model, tight) in &models {
@@ -540,7 +501,7 @@ fn no_allocation_per_call() {
 #[test]
 fn a_simulation_takes_the_faster_path_and_the_same_motion() {
     use flexkane::prelude::*;
-    let model = chain(8);
+    let model = flexible_chain(8);
     assert_eq!(
         RobotSystem::new(&model).forward_path(),
         kane::ForwardPath::ArticulatedBody

@@ -9,28 +9,18 @@
 //!
 //! One test function only: the counter is global, so no other test may run beside it.
 
+mod common;
+
 use std::alloc::System;
 
 use flexkane::kane::{self, Data};
 use flexkane::sim::{self, RobotSystem};
-use flexkane::Model;
 use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};
 use nalgebra::DVector;
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
-
-fn load(urdf: &str, flex: Option<&str>) -> Model {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let opts = flexkane::io::LoadOptions {
-        flexibility: flex.map(|f| root.join(f)),
-        ..Default::default()
-    };
-    flexkane::io::load_robot(&root.join(urdf), &opts)
-        .expect("bundled robot")
-        .model
-}
 
 /// Allocator calls (allocations + reallocations) made by `f`.
 fn allocations(f: impl FnOnce()) -> usize {
@@ -42,11 +32,11 @@ fn allocations(f: impl FnOnce()) -> usize {
 
 #[test]
 fn no_allocation_per_dynamics_evaluation_or_integrator_step() {
-    let paper = load(
+    let paper = common::bundled(
         "robots/paper/paper.urdf",
         Some("robots/paper/paper_flex.yaml"),
     );
-    let ur5 = load(
+    let ur5 = common::bundled(
         "robots/ur5_flex/ur5.urdf",
         Some("robots/ur5_flex/ur5_flex_links.yaml"),
     );

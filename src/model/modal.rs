@@ -638,11 +638,12 @@ impl QuarticForms {
         }
     }
 
-    /// `e_b ⊗ e_c` for every pair of blocks, into `out` (length n², laid out by `outer_offset`).
+    /// `e_b ⊗ e_c` for every pair of blocks `b ≤ c` (the ones the cross blocks, `k ≥ j`, read),
+    /// into `out` (length n², laid out by `outer_offset`).
     pub fn outer(&self, e: &[f64], out: &mut [f64]) {
         let nb = self.blocks.len();
         for (bi, b) in self.blocks.iter().enumerate() {
-            for (ci, c) in self.blocks.iter().enumerate() {
+            for (ci, c) in self.blocks.iter().enumerate().skip(bi) {
                 let o = &mut out[self.outer_offset[bi * nb + ci]..][..b.len() * c.len()];
                 for (r, &eb) in o.chunks_exact_mut(c.len()).zip(&e[b.clone()]) {
                     for (x, &ec) in r.iter_mut().zip(&e[c.clone()]) {

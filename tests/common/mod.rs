@@ -208,3 +208,44 @@ pub fn rk4(
         *v += (&a1 + &a2 * 2.0 + &a3 * 2.0 + &a4) * (h / 6.0);
     }
 }
+
+/// A bundled robot (`urdf` and `flex` relative to the repository root), meshes not required.
+pub fn bundled(urdf: &str, flex: Option<&str>) -> Model {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let opts = flexkane::io::LoadOptions {
+        flexibility: flex.map(|f| root.join(f)),
+        package_paths: vec![root.join("robots")],
+        require_meshes: false,
+    };
+    flexkane::io::load_robot(&root.join(urdf), &opts)
+        .expect("bundled robot")
+        .model
+}
+
+/// N flexible links of 1 m on flexible joints (k 1.33e6, N 100, I_r 1e-3), joint axes
+/// alternating y and z, 2 modes per direction: the chains of the ABA tests and the benches.
+pub fn flexible_chain(n: usize) -> Model {
+    let mut b = ModelBuilder::new("chain");
+    b.root("base", RigidInertia::zero());
+    for i in 0..n {
+        let origin = if i == 0 {
+            at(0.0, 0.0, 0.0)
+        } else {
+            at(1.0, 0.0, 0.0)
+        };
+        let axis = if i % 2 == 0 {
+            Vector3::y()
+        } else {
+            Vector3::z()
+        };
+        let j = flexible(
+            Joint::revolute(&format!("j{i}"), origin, axis),
+            1.33e6,
+            100.0,
+            1e-3,
+        );
+        let beam = Beam::along_x(1.0, 500.0, 2.0, 2, 2);
+        b.add_body(BodySpec::new(&format!("l{i}"), i, j, rod(2.0, 1.0)).with_beam(beam));
+    }
+    b.build().unwrap()
+}
