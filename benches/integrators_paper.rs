@@ -8,7 +8,8 @@
 //! robot's analytic tangents hold only the linear elastic parts, `tangents_are_exact` = false):
 //! 2n = 28 f evaluations per step.
 use criterion::{criterion_group, criterion_main, Criterion};
-use flexkane::sim::{self, RobotSystem};
+use flexkane::kane::{self, Data};
+use flexkane::sim::{RobotSystem, Simulator};
 use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};
 use nalgebra::DVector;
 
@@ -55,22 +56,30 @@ fn bench(c: &mut Criterion) {
     eprintln!("|---|---|---|---|---|---|---|---|");
     for &(method, step) in METHODS {
         let cfg = config(method, step);
-        let mut system = RobotSystem::new(&model);
-        let r = sim::run(&mut system, &cfg, &q0, &v0, 10.0, 0.01, None, &mut |_| {
+        let mut sim =
+            Simulator::new(RobotSystem::new(&model), &cfg, &q0, &v0).expect("valid settings");
+        sim.set_sample_interval(0.01).expect("a positive interval");
+        let mut data = Data::new(&model);
+        let (mut e0, mut e_dev) = (None, 0.0f64);
+        let r = sim.advance_to_with(10.0, &mut |s| {
+            let e = kane::energy(&model, &mut data, s.q, s.v)
+                .expect("the model's state")
+                .total;
+            e_dev = e_dev.max((e - *e0.get_or_insert(e)).abs());
             Flow::Continue
-        })
-        .expect("valid settings");
+        });
+        let e0 = e0.unwrap_or(1.0);
         eprintln!(
             "| {} | {} | {} | {} ({}) | {} | {} | {} | {:.1e} |",
             method.name(),
             step.map_or("adaptive".to_string(), |h| format!("{h:e} s")),
-            r.t_final,
+            r.t,
             r.stats.accepted_steps,
             r.stats.rejected_steps,
             r.stats.f_evals,
             r.stats.jacobian_evals,
             r.stats.factorizations,
-            r.energy_max_deviation / r.energy_initial.abs()
+            e_dev / e0.abs()
         );
     }
     let mut group = c.benchmark_group("paper_fall_10s");
@@ -79,11 +88,10 @@ fn bench(c: &mut Criterion) {
         let cfg = config(method, step);
         group.bench_function(method.name(), |b| {
             b.iter(|| {
-                let mut system = RobotSystem::new(&model);
-                sim::run(&mut system, &cfg, &q0, &v0, 10.0, 0.01, None, &mut |_| {
-                    Flow::Continue
-                })
-                .expect("valid settings")
+                let mut sim = Simulator::new(RobotSystem::new(&model), &cfg, &q0, &v0)
+                    .expect("valid settings");
+                sim.set_sample_interval(0.01).expect("a positive interval");
+                sim.advance_to_with(10.0, &mut |_| Flow::Continue)
             })
         });
     }

@@ -8,7 +8,8 @@
 //! Run: `cargo run --release --example custom_integrator`
 use std::path::Path;
 
-use flexkane::sim::{self, RobotSystem};
+use flexkane::kane::{self, Data};
+use flexkane::sim::{RobotSystem, Simulator};
 use flexkane_integrators::integrator::{Needs, Use};
 use flexkane_integrators::prelude::*;
 use flexkane_integrators::{
@@ -143,34 +144,33 @@ fn main() {
         atol: Tolerance::Scalar(1e-8),
         ..CommonSettings::default()
     };
-    let mut driver =
+    let driver =
         Driver::new(Box::new(BogackiShampine::default()), settings).expect("valid settings");
-    let mut system = RobotSystem::new(&model);
+    let mut sim =
+        Simulator::with_driver(RobotSystem::new(&model), driver, &q0, &v0).expect("valid state");
+    sim.set_sample_interval(0.25).expect("a positive interval");
     let j2 = model.coordinates.index("joint2").expect("coordinate");
-    let report = sim::run_with_driver(
-        &mut system,
-        &mut driver,
-        &q0,
-        &v0,
-        1.0,
-        0.25,
-        None,
-        &mut |s| {
-            println!(
-                "t = {:.2} s  joint2 = {:+.6} rad  energy = {:.6} J",
-                s.t, s.q[j2], s.energy
-            );
-            Flow::Continue
-        },
-    );
+    let mut data = Data::new(&model);
+    let (mut e0, mut e_dev) = (None, 0.0f64);
+    let report = sim.advance_to_with(1.0, &mut |s| {
+        let e = kane::energy(&model, &mut data, s.q, s.v)
+            .expect("the model's state")
+            .total;
+        e_dev = e_dev.max((e - *e0.get_or_insert(e)).abs());
+        println!(
+            "t = {:.2} s  joint2 = {:+.6} rad  energy = {:.6} J",
+            s.t, s.q[j2], e
+        );
+        Flow::Continue
+    });
     println!(
         "{}: {:?} at t = {} s; {} steps ({} rejected), {} f evaluations, energy drift {:.2e} J",
-        driver.info().name,
-        report.stop,
-        report.t_final,
+        sim.driver().info().name,
+        report.status,
+        report.t,
         report.stats.accepted_steps,
         report.stats.rejected_steps,
         report.stats.f_evals,
-        report.energy_max_deviation
+        e_dev
     );
 }

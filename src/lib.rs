@@ -13,8 +13,9 @@
 //! - [`kane`]: `forward_dynamics`, `inverse_dynamics`, `mass_matrix`, `energy`, … on
 //!   `(model, data, q, v)`; [`control::gravity()`] for gravity compensation.
 //! - [`sim::Simulator`]: the one stepper (`advance_to(t)`, a [`control::Controller`] at its own
-//!   rate, a per-sample callback), ending with a [`sim::StopReason`]; [`sim::job`] and
-//!   [`sim::track`] are the `simulate` and `track` studies; [`output`] writes the files.
+//!   rate, a per-sample callback), ending with a [`sim::StopReason`];
+//! - [`study`]: the `simulate`, `track` and `sweep` pipelines (prepare → the simulator → the
+//!   sinks of [`output`], which writes the files).
 //! - [`integrators`] (the `flexkane-integrators` crate, re-exported): the methods and the
 //!   [`integrators::Driver`].
 //!
@@ -35,6 +36,7 @@ pub mod kane;
 pub mod output;
 pub mod sim;
 pub mod state;
+pub mod study;
 
 pub use flexkane_integrators as integrators;
 pub use nalgebra;

@@ -14,7 +14,7 @@ mod common;
 use std::alloc::System;
 
 use flexkane::kane::{self, Data};
-use flexkane::sim::{self, RobotSystem};
+use flexkane::sim::{RobotSystem, Simulator};
 use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};
 use nalgebra::DVector;
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
@@ -98,11 +98,10 @@ fn no_allocation_per_dynamics_evaluation_or_integrator_step() {
                     // Motors held by their brakes: the prescribed-motion dynamics.
                     system.lock_motors();
                 }
-                let r = sim::run(&mut system, &cfg, &q0, &v0, t_end, t_end, None, &mut |_| {
-                    Flow::Continue
-                })
-                .unwrap();
-                assert!(r.stop.is_completed(), "{method}: {}", r.stop);
+                let mut sim = Simulator::new(system, &cfg, &q0, &v0).unwrap();
+                sim.set_sample_interval(t_end).unwrap();
+                let r = sim.advance_to_with(t_end, &mut |_| Flow::Continue);
+                assert!(r.status.is_completed(), "{method}: {}", r.status);
                 steps = r.stats.accepted_steps;
             });
             (a, steps)

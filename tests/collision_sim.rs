@@ -24,10 +24,10 @@ use std::process::Command;
 use flexkane::collision::{CollisionEnv, CollisionOptions, CollisionReport, CollisionWorld};
 use flexkane::io::{load_robot, LoadOptions, LoadedRobot};
 use flexkane::kane::Data;
-use flexkane::sim::collisions::{body_poses_world, mesh_resolver};
-use flexkane::sim::job::{run_scenario, JobOptions};
 use flexkane::sim::{Scenario, StopReason};
 use flexkane::state::NamedState;
+use flexkane::study::collisions::{body_poses_world, mesh_resolver};
+use flexkane::study::job::{run_scenario, JobOptions};
 use nalgebra::Isometry3;
 
 fn root() -> PathBuf {

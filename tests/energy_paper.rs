@@ -9,7 +9,8 @@
 //!   energy never increases (checked at every 5 ms sample, up to the integration tolerance).
 use std::path::Path;
 
-use flexkane::sim::{self, RobotSystem};
+use flexkane::kane::{self, Data};
+use flexkane::sim::{RobotSystem, Simulator};
 use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};
 use nalgebra::DVector;
 
@@ -41,14 +42,15 @@ fn energies(model: &flexkane::Model, t_end: f64, rtol: f64) -> Vec<f64> {
     cfg.common.rtol = rtol;
     cfg.common.atol = Tolerance::Scalar(rtol * 1e-2);
     let (q0, v0) = start(model);
-    let mut system = RobotSystem::new(model);
+    let mut sim = Simulator::new(RobotSystem::new(model), &cfg, &q0, &v0).unwrap();
+    sim.set_sample_interval(0.005).unwrap();
+    let mut data = Data::new(model);
     let mut e = Vec::new();
-    let r = sim::run(&mut system, &cfg, &q0, &v0, t_end, 0.005, None, &mut |s| {
-        e.push(s.energy);
+    let r = sim.advance_to_with(t_end, &mut |s| {
+        e.push(kane::energy(model, &mut data, s.q, s.v).unwrap().total);
         Flow::Continue
-    })
-    .unwrap();
-    assert!(r.stop.is_completed(), "{:?}", r.stop);
+    });
+    assert!(r.status.is_completed(), "{:?}", r.status);
     e
 }
 

@@ -9,7 +9,7 @@
 mod common;
 
 use common::*;
-use flexkane::sim::{self, RobotSystem};
+use flexkane::sim::{self, RobotSystem, Simulator};
 use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};
 use nalgebra::DVector;
 
@@ -18,19 +18,24 @@ fn trajectory(model: &flexkane::Model, q0: &DVector<f64>) -> Vec<[f64; 2]> {
     let mut cfg = IntegratorConfig::new(Method::Dopri5);
     cfg.common.rtol = 1e-9;
     cfg.common.atol = Tolerance::Scalar(1e-11);
-    let mut system = RobotSystem::new(model);
+    let mut sim = Simulator::new(
+        RobotSystem::new(model),
+        &cfg,
+        q0,
+        &DVector::zeros(model.dof()),
+    )
+    .unwrap();
+    sim.set_sample_interval(0.01).unwrap();
     let (i2, i3) = (
         model.coordinates.index("joint2").unwrap(),
         model.coordinates.index("joint3").unwrap(),
     );
     let mut out = Vec::new();
-    let v0 = DVector::zeros(model.dof());
-    let r = sim::run(&mut system, &cfg, q0, &v0, 1.0, 0.01, None, &mut |s| {
+    let r = sim.advance_to_with(1.0, &mut |s| {
         out.push([s.q[i2], s.q[i3]]);
         Flow::Continue
-    })
-    .unwrap();
-    assert_eq!(r.stop, sim::StopReason::Completed);
+    });
+    assert_eq!(r.status, sim::StopReason::Completed);
     out
 }
 

@@ -761,6 +761,21 @@ impl Driver {
         stop: Option<&AtomicBool>,
         sink: &mut dyn FnMut(&Sample<'_>) -> Flow,
     ) -> Result<Status, IntegratorError> {
+        self.advance_to_sampled(sys, t_end, output_times, false, stop, sink)
+    }
+
+    /// [`Driver::advance_to`], also delivering a [`SampleKind::Step`] sample at the end of every
+    /// accepted step when `every_step` is set (after the output samples of that step), as
+    /// [`RunOptions::every_step`] does for [`Driver::run`].
+    pub fn advance_to_sampled(
+        &mut self,
+        sys: &mut SystemHandle<'_>,
+        t_end: f64,
+        output_times: &[f64],
+        every_step: bool,
+        stop: Option<&AtomicBool>,
+        sink: &mut dyn FnMut(&Sample<'_>) -> Flow,
+    ) -> Result<Status, IntegratorError> {
         self.live_session()?;
         let t0 = self.integrator.t();
         if !(t_end.is_finite() && t_end >= t0) {
@@ -826,6 +841,17 @@ impl Driver {
             }
             if stopped {
                 break Ok(Status::Interrupted);
+            }
+            if every_step {
+                buf.copy_from(self.integrator.y());
+                let sample = Sample {
+                    t: t_new,
+                    y: &buf,
+                    kind: SampleKind::Step,
+                };
+                if sink(&sample) == Flow::Stop {
+                    break Ok(Status::Interrupted);
+                }
             }
         };
         if let Some(s) = self.session.as_mut() {

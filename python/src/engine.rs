@@ -213,7 +213,7 @@ impl Controller for LawController<'_> {
     }
 }
 
-/// What a tracking scenario adds around the law (`flexkane::sim::track::TrackPlan`): the
+/// What a tracking scenario adds around the law (`flexkane::study::track::TrackPlan`): the
 /// reference the metrics measure against, the allocation QP, a disturbance.
 #[derive(Default)]
 pub struct Extras {

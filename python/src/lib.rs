@@ -12,9 +12,9 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use flexkane::io::{load_robot, LoadError as RustLoadError, LoadOptions};
 use flexkane::kane::{self, Data, Motors};
-use flexkane::sim::api::{self, Overrides, SimulateError};
+use flexkane::study::api::{self, Overrides, SimulateError};
 use flexkane::sim::scenario::Runner;
-use flexkane::sim::track::{thresholds_exceeded, Thresholds, TrackPlan};
+use flexkane::study::track::{thresholds_exceeded, Thresholds, TrackPlan};
 use flexkane::sim::{actuated_coordinate, ControlRate, Scenario, ScenarioError};
 use flexkane::Model;
 use flexkane_integrators::{IntegratorConfig, Method, Stats, Tolerance};
@@ -602,7 +602,7 @@ fn _simulate<'py>(
     let run = py.allow_threads(|| api::simulate(&path, &o, None));
     let run = match run {
         Ok(r) => r,
-        Err(SimulateError::Job(flexkane::sim::job::JobError::Load(e))) => {
+        Err(SimulateError::Job(flexkane::study::job::JobError::Load(e))) => {
             return Err(load_error(py, &e))
         }
         Err(SimulateError::Scenario(e)) => {

@@ -102,6 +102,14 @@ pub use self::summary::{
     EnergyDrift, Inputs, IntegratorInfo, IntegratorStats, ModelCounts, StopReason, Summary, TipMax,
 };
 
+/// Create `dir` and its parents ([`OutputError::CreateDir`] naming it on failure).
+pub fn create_dir(dir: &std::path::Path) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir).map_err(|source| OutputError::CreateDir {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
 /// Default name of the time-history file in the output directory.
 pub const STATES_CSV: &str = "states.csv";
 /// Subdirectory of the output directory that holds the rigid counterpart's [`STATES_CSV`] and
@@ -118,6 +126,14 @@ pub enum OutputError {
     #[error("{}: {source}", path.display())]
     Io {
         /// The file.
+        path: PathBuf,
+        /// The operating-system error.
+        source: std::io::Error,
+    },
+    /// A directory could not be created.
+    #[error("{}: cannot create: {source}", path.display())]
+    CreateDir {
+        /// The directory.
         path: PathBuf,
         /// The operating-system error.
         source: std::io::Error,

@@ -1,22 +1,18 @@
-//! Simulation: scenario files, torque inputs, the robot as an integrable system, and the run
-//! that turns them into outputs.
+//! Simulation: the scenario schema, torque inputs, the robot as an integrable system, and the
+//! [`Simulator`], the one stepper every run goes through. Imports nothing from the studies
+//! ([`crate::study`]) or the output files ([`crate::output`]).
 
-pub mod api;
-pub mod collisions;
-pub mod error;
 pub mod inputs;
-pub mod job;
-pub mod run;
 pub mod scenario;
 pub mod simulator;
 pub mod spec;
 pub mod status;
-pub mod sweep;
 pub mod system;
-pub mod track;
 
-pub use inputs::{actuated_coordinate, ConstantTorque, TorqueInput, TorqueSeries, ZeroTorque};
-pub use run::{run, run_sampled, run_with_driver, RunReport, SampleView};
+pub use inputs::{
+    actuated_coordinate, scenario_torques, ConstantTorque, InputError, SeriesError, TorqueInput,
+    TorqueSeries, ZeroTorque,
+};
 pub use scenario::{Scenario, ScenarioError};
 pub use simulator::{
     AdvanceResult, ControlRate, ControlSpec, ControlView, SimSample, Simulator, SimulatorError,

@@ -18,7 +18,7 @@
 //!   series: torques.csv             # CSV: column t \[s\], then joint names; linearly interpolated
 //!   motors: free                    # or locked (motor coordinates held, as with brakes)
 //! collision:                        # optional: link collision checks at each output sample
-//!   env: env.yaml                   # obstacles, allowed pairs (see crate::sim::collisions)
+//!   env: env.yaml                   # obstacles, allowed pairs (see crate::study::collisions)
 //!   stop_on_collision: false
 //! ```
 

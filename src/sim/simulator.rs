@@ -52,7 +52,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 
 use flexkane_integrators::{
-    Driver, Flow, IntegratorConfig, SettingsError, Stats, Status, SystemHandle,
+    Driver, Flow, IntegratorConfig, SampleKind, SettingsError, Stats, Status, SystemHandle,
 };
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -186,6 +186,9 @@ pub struct SimSample<'a> {
     pub tau: &'a DVector<f64>,
     /// Control signals (with a control loop).
     pub control: Option<ControlView<'a>>,
+    /// False for the extra samples at the end of accepted steps
+    /// ([`Simulator::set_every_step`]); true for the grid samples and the end samples.
+    pub on_grid: bool,
 }
 
 /// What an advance computed.
@@ -402,6 +405,10 @@ pub struct Simulator<'m> {
     input_stepped: bool,
     /// The state of the sample at which the sink stopped the last advance.
     y_stop: DVector<f64>,
+    /// Also deliver a sample at the end of every accepted step.
+    every_step: bool,
+    /// Also deliver a sample at the end time of every advance that is off the grid.
+    end_samples: bool,
 }
 
 /// A simulator can move to another thread (with `'static` parts: a shared model, owned inputs
@@ -420,6 +427,19 @@ impl<'m> Simulator<'m> {
         q0: &DVector<f64>,
         v0: &DVector<f64>,
     ) -> Result<Self, SimulatorError> {
+        config.validate()?;
+        let driver = Driver::from_config(config)?;
+        Self::with_driver(system, driver, q0, v0)
+    }
+
+    /// [`Simulator::new`] with a driver built by the caller, e.g. around a user-defined
+    /// integrator (`Driver::new(Box::new(MyMethod), settings)`).
+    pub fn with_driver(
+        system: RobotSystem<'m>,
+        driver: Driver,
+        q0: &DVector<f64>,
+        v0: &DVector<f64>,
+    ) -> Result<Self, SimulatorError> {
         let model = system.model_ref();
         let n = model.dof();
         for (what, x) in [("q0", q0), ("v0", v0)] {
@@ -431,8 +451,6 @@ impl<'m> Simulator<'m> {
                 });
             }
         }
-        config.validate()?;
-        let driver = Driver::from_config(config)?;
         let mut y = DVector::zeros(2 * n);
         y.rows_mut(0, n).copy_from(q0);
         y.rows_mut(n, n).copy_from(v0);
@@ -466,6 +484,8 @@ impl<'m> Simulator<'m> {
             restart: false,
             input_stepped: false,
             y_stop: DVector::zeros(2 * n),
+            every_step: false,
+            end_samples: false,
         })
     }
 
@@ -585,6 +605,19 @@ impl<'m> Simulator<'m> {
         Ok(())
     }
 
+    /// Also deliver a sample (with `on_grid == false`) at the end of every accepted integrator
+    /// step, after the grid samples inside that step: e.g. to check collisions at the
+    /// integrator's own resolution.
+    pub fn set_every_step(&mut self, every_step: bool) {
+        self.every_step = every_step;
+    }
+
+    /// Also deliver a sample at the end time of every advance that is not on the sample grid
+    /// (a run of 1.005 s sampled every 10 ms then ends with a sample at 1.005 s).
+    pub fn set_end_samples(&mut self, end_samples: bool) {
+        self.end_samples = end_samples;
+    }
+
     /// Stop cleanly when `flag` is set (Ctrl-C).
     pub fn set_stop_flag(&mut self, flag: &'m AtomicBool) {
         self.stop = Some(flag);
@@ -611,6 +644,11 @@ impl<'m> Simulator<'m> {
     /// The system (e.g. to inspect the last evaluation).
     pub fn system(&self) -> &RobotSystem<'m> {
         &self.system
+    }
+
+    /// The driver (its method's [`Driver::info`], its settings).
+    pub fn driver(&self) -> &Driver {
+        &self.driver
     }
 
     /// Current time \[s\].
@@ -730,7 +768,7 @@ impl<'m> Simulator<'m> {
             self.restart = false;
             if !self.started {
                 self.started = true;
-                if ctx.on_grid(*t) && ctx.deliver(*t, y, sink) == Flow::Stop {
+                if ctx.on_grid(*t) && ctx.deliver(*t, y, true, sink) == Flow::Stop {
                     break StopReason::Interrupted;
                 }
             }
@@ -738,30 +776,21 @@ impl<'m> Simulator<'m> {
                 // A tick due exactly at t_end runs at the start of the next advance.
                 break StopReason::Completed;
             }
-            // Sample times in (t, seg_end]; one within rounding of seg_end is taken at seg_end.
-            self.output_times.clear();
-            if let Some(dt) = self.sample_dt {
-                let mut k = *ctx.next_sample;
-                loop {
-                    let tg = self.t_origin + k as f64 * dt;
-                    if tg >= seg_end - 1e-9 * dt {
-                        if (tg - seg_end).abs() <= 1e-9 * dt {
-                            self.output_times.push(seg_end);
-                        }
-                        break;
-                    }
-                    if tg > *t + 1e-9 * dt {
-                        self.output_times.push(tg);
-                    }
-                    k += 1;
-                }
-            }
-            let result = driver.advance_to(
+            grid_times(
+                &mut self.output_times,
+                self.sample_dt,
+                self.t_origin,
+                *ctx.next_sample,
+                (*t, seg_end),
+                (self.end_samples && seg_end == t_end).then_some(t_end),
+            );
+            let result = driver.advance_to_sampled(
                 &mut handle,
                 seg_end,
                 &self.output_times,
+                self.every_step,
                 self.stop,
-                &mut |s| ctx.deliver(s.t, s.y, sink),
+                &mut |s| ctx.deliver(s.t, s.y, s.kind != SampleKind::Step, sink),
             );
             *t = driver.t();
             y.copy_from(driver.y());
@@ -800,6 +829,41 @@ impl<'m> Simulator<'m> {
             stats,
             ticks,
             samples,
+        }
+    }
+}
+
+/// The sample times of a segment (t, seg_end] \[s\] into `out`: the grid `t_origin + k·dt` from
+/// index `next` on (one within rounding of `seg_end` is taken at `seg_end`), then `end` when it
+/// is given and not already the last.
+fn grid_times(
+    out: &mut Vec<f64>,
+    sample_dt: Option<f64>,
+    t_origin: f64,
+    next: u64,
+    (t, seg_end): (f64, f64),
+    end: Option<f64>,
+) {
+    out.clear();
+    if let Some(dt) = sample_dt {
+        let mut k = next;
+        loop {
+            let tg = t_origin + k as f64 * dt;
+            if tg >= seg_end - 1e-9 * dt {
+                if (tg - seg_end).abs() <= 1e-9 * dt {
+                    out.push(seg_end);
+                }
+                break;
+            }
+            if tg > t + 1e-9 * dt {
+                out.push(tg);
+            }
+            k += 1;
+        }
+    }
+    if let Some(te) = end {
+        if out.last() != Some(&te) {
+            out.push(te);
         }
     }
 }
@@ -847,15 +911,18 @@ impl SampleContext<'_, '_> {
     }
 
     /// Hands the sample at (t, y = [q; v]) to the sink, with the applied forces and the
-    /// control signals.
+    /// control signals. `on_grid` is false for the samples at step ends.
     fn deliver(
         &mut self,
         t: f64,
         y: &DVector<f64>,
+        on_grid: bool,
         sink: &mut dyn FnMut(&SimSample<'_>) -> Flow,
     ) -> Flow {
         let n = self.model.dof();
-        *self.next_sample += 1;
+        if on_grid && self.on_grid(t) {
+            *self.next_sample += 1;
+        }
         *self.samples += 1;
         self.q.copy_from(&y.rows(0, n));
         self.v.copy_from(&y.rows(n, n));
@@ -881,6 +948,7 @@ impl SampleContext<'_, '_> {
                     v: self.v,
                     tau: self.tau,
                     control: Some(view),
+                    on_grid,
                 })
             }
             None => sink(&SimSample {
@@ -889,6 +957,7 @@ impl SampleContext<'_, '_> {
                 v: self.v,
                 tau: self.tau,
                 control: None,
+                on_grid,
             }),
         };
         if flow == Flow::Stop {

@@ -1,6 +1,6 @@
 //! The optional blocks of a scenario file, as data: the tracking study's `reference`,
-//! `controller`, `allocation` and `thresholds` (run by [`super::track`]; the YAML is documented
-//! there) and the `collision:` block (run by [`super::collisions`], documented there). Like
+//! `controller`, `allocation` and `thresholds` (run by [`crate::study::track`]; the YAML is documented
+//! there) and the `collision:` block (run by [`crate::study::collisions`], documented there). Like
 //! [`super::scenario`], this module imports nothing from the runners.
 
 use std::collections::BTreeMap;

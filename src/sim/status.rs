@@ -1,5 +1,5 @@
 //! [`StopReason`]: why a run ended, the one status every command (simulate, track, sweep) and
-//! the library ([`super::Simulator`], [`super::run()`]) report, in `summary.json` (`stop`) and
+//! the library ([`super::Simulator`]) report, in `summary.json` (`stop`) and
 //! `sweep.csv` (`stop`, `stop_detail`). This module imports nothing from the runners.
 
 use flexkane_integrators::{IntegratorError, SystemError};

@@ -8,8 +8,8 @@ use std::process::ExitCode;
 use clap::Args;
 use flexkane::collision::{CollisionOptions, CollisionReport, CollisionWorld, PairKind};
 use flexkane::kane::Data;
-use flexkane::sim::collisions::{body_poses_world, mesh_resolver, CollisionConfig};
 use flexkane::state::NamedState;
+use flexkane::study::collisions::{body_poses_world, mesh_resolver, CollisionConfig};
 use nalgebra::Isometry3;
 use serde_json::json;
 

@@ -4,8 +4,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Args;
-use flexkane::sim::job::{run_scenario, JobError, JobOptions};
 use flexkane::sim::{Scenario, ScenarioError};
+use flexkane::study::job::{run_scenario, JobError, JobOptions};
 use flexkane_integrators::{Method, Tolerance};
 use nalgebra::Vector3;
 use serde_json::{json, Map, Value};

@@ -1,5 +1,5 @@
 //! `flexkane sweep`: a scenario over a grid or list of parameter values, in parallel, sharded,
-//! resumable (file format and outputs: `flexkane::sim::sweep`).
+//! resumable (file format and outputs: `flexkane::study::sweep`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use clap::Args;
-use flexkane::sim::sweep::{
+use flexkane::study::sweep::{
     merge_shards, parse_shard, value_text, ExecOptions, RunOutcome, Sweep, SweepError,
 };
 

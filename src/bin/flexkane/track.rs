@@ -5,10 +5,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use flexkane::sim::job::JobError;
 use flexkane::sim::scenario::Runner;
-use flexkane::sim::track::{run_tracking, TrackOptions};
 use flexkane::sim::Scenario;
+use flexkane::study::job::JobError;
+use flexkane::study::track::{run_tracking, TrackOptions};
 
 use crate::common::out;
 use crate::common::{report_load_error, EXIT_INVALID};

@@ -44,15 +44,7 @@ use std::time::Instant;
 use flexkane_integrators::Flow;
 use nalgebra::{DVector, Vector3};
 
-use super::error::JobError;
-use super::inputs::TorqueInput;
-use super::scenario::Scenario;
-use super::simulator::{ControlRate, ControlSpec, Simulator};
-pub use super::spec::{
-    ActuatorSpec, AllocationSpec, ControllerKind, ControllerSpec, ReferenceKind, ReferenceSpec,
-    SensingSpec, ShapingSpec, Thresholds,
-};
-use super::system::RobotSystem;
+use super::error::{JobError, SpecError};
 use crate::control::{
     pd_gains, static_equilibrium, AllocationConfig, ComputedTorque, CubicSpline,
     FlexibleFeedforward, Gains, JointMap, MotorPd, Quintic, Reference, Sensing, Shaped, Shaper,
@@ -62,6 +54,14 @@ use crate::io::{load_robot, LoadOptions};
 use crate::model::Model;
 use crate::output::csv::{Field, StatesWriter, TableWriter};
 use crate::output::summary::{Inputs as SummaryInputs, IntegratorInfo, IntegratorStats, Summary};
+use crate::sim::inputs::{scenario_torques, TorqueInput};
+use crate::sim::scenario::Scenario;
+use crate::sim::simulator::{ControlRate, ControlSpec, Simulator};
+pub use crate::sim::spec::{
+    ActuatorSpec, AllocationSpec, ControllerKind, ControllerSpec, ReferenceKind, ReferenceSpec,
+    SensingSpec, ShapingSpec, Thresholds,
+};
+use crate::sim::system::RobotSystem;
 use crate::state::NamedState;
 
 /// How a tracking run is watched from outside: a stop flag and a progress callback (the CLI's
@@ -90,10 +90,6 @@ pub struct TrackResult {
     pub dir: PathBuf,
 }
 
-fn input_err(e: impl std::fmt::Display) -> JobError {
-    JobError::Input(format!("error: {e}"))
-}
-
 fn joint_vector(
     map: &JointMap,
     values: &BTreeMap<String, f64>,
@@ -102,11 +98,9 @@ fn joint_vector(
 ) -> Result<DVector<f64>, JobError> {
     let mut x = base.clone();
     for (name, v) in values {
-        let i = map.index(name).ok_or_else(|| {
-            input_err(format!(
-                "{what}.{name}: no moving joint of that name; joints are: {}",
-                map.names.join(", ")
-            ))
+        let i = map.index(name).ok_or_else(|| SpecError::UnknownJoint {
+            key: format!("{what}.{name}"),
+            joints: map.names.clone(),
         })?;
         x[i] = *v;
     }
@@ -124,37 +118,37 @@ fn build_reference(
     let to = joint_vector(map, &r.to, &from, "reference.to")?;
     let base: Box<dyn Reference> = match r.kind {
         ReferenceKind::Quintic => {
-            let d = r.duration.ok_or_else(|| {
-                input_err("reference.duration: required for a quintic reference [s]")
+            let d = r.duration.ok_or(SpecError::Missing {
+                key: "reference.duration",
+                what: "for a quintic reference [s]",
             })?;
-            Box::new(Quintic::new(from, to, r.start, d).map_err(input_err)?)
+            Box::new(Quintic::new(from, to, r.start, d)?)
         }
         ReferenceKind::Trapezoidal => {
-            let vm = r.max_velocity.ok_or_else(|| {
-                input_err("reference.max_velocity: required for a trapezoidal reference [rad/s]")
+            let vm = r.max_velocity.ok_or(SpecError::Missing {
+                key: "reference.max_velocity",
+                what: "for a trapezoidal reference [rad/s]",
             })?;
-            let am = r
-                .max_acceleration
-                .ok_or_else(|| input_err("reference.max_acceleration: required [rad/s²]"))?;
+            let am = r.max_acceleration.ok_or(SpecError::Missing {
+                key: "reference.max_acceleration",
+                what: "[rad/s²]",
+            })?;
             let n = map.len();
-            Box::new(
-                Trapezoidal::new(
-                    from,
-                    to,
-                    r.start,
-                    &DVector::from_element(n, vm),
-                    &DVector::from_element(n, am),
-                )
-                .map_err(input_err)?,
-            )
+            Box::new(Trapezoidal::new(
+                from,
+                to,
+                r.start,
+                &DVector::from_element(n, vm),
+                &DVector::from_element(n, am),
+            )?)
         }
         ReferenceKind::Csv => {
-            let f = r
-                .file
-                .as_ref()
-                .ok_or_else(|| input_err("reference.file: required for a csv reference"))?;
+            let f = r.file.as_ref().ok_or(SpecError::Missing {
+                key: "reference.file",
+                what: "for a csv reference",
+            })?;
             let cols: Vec<&str> = map.names.iter().map(String::as_str).collect();
-            Box::new(CubicSpline::from_csv(f, &cols).map_err(input_err)?)
+            Box::new(CubicSpline::from_csv(f, &cols)?)
         }
     };
     let kind = match r.shaping {
@@ -163,8 +157,7 @@ fn build_reference(
         Some(ShapingSpec::Zvd) => ShaperKind::Zvd,
     };
     let (shaper, _freqs): (Shaper, Vec<f64>) =
-        Shaper::from_modes(model, q0, kind, r.shaping_modes.unwrap_or(1), 0.0, 0.05)
-            .map_err(input_err)?;
+        Shaper::from_modes(model, q0, kind, r.shaping_modes.unwrap_or(1), 0.0, 0.05)?;
     Ok(Box::new(Shaped::new(base, shaper)))
 }
 
@@ -179,11 +172,9 @@ fn allocation(
         for act in &a.actuators {
             let mut joints = Vec::with_capacity(act.joints.len());
             for (j, g) in &act.joints {
-                let i = map.index(j).ok_or_else(|| {
-                    input_err(format!(
-                        "allocation.actuators.{}.joints.{j}: no moving joint of that name",
-                        act.name
-                    ))
+                let i = map.index(j).ok_or_else(|| SpecError::UnknownJoint {
+                    key: format!("allocation.actuators.{}.joints.{j}", act.name),
+                    joints: Vec::new(),
                 })?;
                 joints.push((i, *g));
             }
@@ -196,9 +187,13 @@ fn allocation(
         }
         cfg.actuators = actuators;
         if !a.effort.is_empty() || !a.rate.is_empty() {
-            return Err(input_err(
-                "allocation: with `actuators`, give effort and rate limits on each actuator, not per joint",
-            ));
+            return Err(SpecError::Invalid {
+                key: "allocation",
+                message:
+                    "with `actuators`, give effort and rate limits on each actuator, not per joint"
+                        .into(),
+            }
+            .into());
         }
     }
     for (what, values) in [
@@ -207,10 +202,9 @@ fn allocation(
         ("weights", &a.weights),
     ] {
         for (name, v) in values {
-            let i = map.index(name).ok_or_else(|| {
-                input_err(format!(
-                    "allocation.{what}.{name}: no moving joint of that name"
-                ))
+            let i = map.index(name).ok_or_else(|| SpecError::UnknownJoint {
+                key: format!("allocation.{what}.{name}"),
+                joints: Vec::new(),
             })?;
             match what {
                 "effort" => cfg.actuators[i].effort = Some(*v),
@@ -258,7 +252,7 @@ impl TrackPlan {
         let (q_given, v0) = named.to_vectors(model, "initial")?;
         let map = JointMap::new(model);
         let theta0 = DVector::from_iterator(map.len(), map.joint.iter().map(|&c| q_given[c]));
-        let (q0, _) = static_equilibrium(model, &theta0).map_err(input_err)?;
+        let (q0, _) = static_equilibrium(model, &theta0)?;
         let reference = match &s.reference {
             Some(r) => Some(build_reference(model, &map, r, &q0)?),
             None => None,
@@ -267,9 +261,11 @@ impl TrackPlan {
             None => None,
             Some(Some(hz)) if hz > 0.0 && hz.is_finite() => Some(ControlRate::Period(1.0 / hz)),
             Some(Some(hz)) => {
-                return Err(input_err(format!(
-                    "controller.rate: must be positive [Hz], got {hz}"
-                )))
+                return Err(SpecError::Invalid {
+                    key: "controller.rate",
+                    message: format!("must be positive [Hz], got {hz}"),
+                }
+                .into())
             }
             Some(None) => Some(ControlRate::Continuous),
         };
@@ -279,7 +275,7 @@ impl TrackPlan {
         };
         // Torques and series act as a disturbance on top of the controller's.
         let disturbance = if s.inputs.is_given() {
-            Some(super::job::scenario_torques(s, model)?)
+            Some(scenario_torques(s, model)?)
         } else {
             None
         };
@@ -338,8 +334,62 @@ pub fn thresholds_exceeded(m: &TrackingMetrics, th: &Thresholds) -> Vec<String> 
     exceeded
 }
 
-const NO_REFERENCE: &str = "reference: a tracking scenario needs a reference block";
-const NO_CONTROLLER: &str = "controller: a tracking scenario needs a controller block";
+const NO_REFERENCE: SpecError = SpecError::MissingBlock {
+    block: "reference",
+    command: "track",
+};
+const NO_CONTROLLER: SpecError = SpecError::MissingBlock {
+    block: "controller",
+    command: "track",
+};
+
+/// The control loop of a `controller` block over `plan`: PD gains from the link-side inertia at
+/// the start pose for the requested bandwidth, the controller, its sensing, the plan's reference,
+/// rate, allocation and disturbance.
+fn control_spec(
+    model: &Model,
+    c: &ControllerSpec,
+    plan: TrackPlan,
+) -> Result<ControlSpec<'static>, JobError> {
+    let gains: Gains = pd_gains(model, &plan.theta0, c.bandwidth, c.damping)?;
+    let controller: Box<dyn crate::control::Controller> = match c.kind {
+        ControllerKind::MotorPd => Box::new(MotorPd::new(model, gains)?),
+        ControllerKind::ComputedTorque => Box::new(ComputedTorque::new(model, gains)?),
+        ControllerKind::FlexibleFeedforward => Box::new(FlexibleFeedforward::new(model, gains)?),
+    };
+    let sensing = match c.sensing {
+        SensingSpec::Motor => Sensing::Motor,
+        SensingSpec::Link => Sensing::Link,
+        SensingSpec::MotorAndTip => Sensing::MotorAndTip,
+        SensingSpec::Full => Sensing::Full,
+    };
+    let reference = plan.reference.ok_or(NO_REFERENCE)?;
+    let rate = plan.rate.ok_or(NO_CONTROLLER)?;
+    let mut spec = ControlSpec::new(controller, reference, sensing, rate);
+    if let Some(a) = plan.allocation {
+        spec = spec.with_allocation(a);
+    }
+    if let Some(d) = plan.disturbance {
+        spec = spec.with_disturbance(d);
+    }
+    Ok(spec)
+}
+
+/// The columns of `tracking.csv`: `t`, then per joint the reference, the error, the desired and
+/// the allocated generalized force, then the QP status.
+fn tracking_header(map: &JointMap) -> Vec<String> {
+    let mut header = vec!["t".to_string()];
+    for j in &map.names {
+        header.extend([
+            format!("ref.{j}"),
+            format!("err.{j}"),
+            format!("desired.{j}"),
+            format!("allocated.{j}"),
+        ]);
+    }
+    header.push("qp_status".into());
+    header
+}
 
 /// Run a tracking scenario (its `reference` and `controller` blocks are required), watched by
 /// `opts` (stop flag, progress).
@@ -351,14 +401,11 @@ pub fn run_tracking(
     let blocks_path = scenario_path
         .clone()
         .unwrap_or_else(|| PathBuf::from("scenario"));
-    s.check_blocks(&blocks_path, super::scenario::Runner::Track)?;
+    s.check_blocks(&blocks_path, crate::sim::scenario::Runner::Track)?;
     if s.reference.is_none() {
-        return Err(input_err(NO_REFERENCE));
+        return Err(NO_REFERENCE.into());
     }
-    let c = s
-        .controller
-        .as_ref()
-        .ok_or_else(|| input_err(NO_CONTROLLER))?;
+    let c = s.controller.as_ref().ok_or(NO_CONTROLLER)?;
     let load = LoadOptions {
         flexibility: s.flexibility.clone(),
         package_paths: s.package_paths.clone(),
@@ -373,64 +420,29 @@ pub fn run_tracking(
     let map = JointMap::new(&model);
     let n = map.len();
     let plan = TrackPlan::new(s, &model)?;
-    let (q0, v0) = (&plan.q0, &plan.v0);
-    // PD gains from the link-side inertia at the start pose, for the requested bandwidth.
-    let gains: Gains = pd_gains(&model, &plan.theta0, c.bandwidth, c.damping).map_err(input_err)?;
-    let controller: Box<dyn crate::control::Controller> = match c.kind {
-        ControllerKind::MotorPd => Box::new(MotorPd::new(&model, gains).map_err(input_err)?),
-        ControllerKind::ComputedTorque => {
-            Box::new(ComputedTorque::new(&model, gains).map_err(input_err)?)
-        }
-        ControllerKind::FlexibleFeedforward => {
-            Box::new(FlexibleFeedforward::new(&model, gains).map_err(input_err)?)
-        }
-    };
-    let sensing = match c.sensing {
-        SensingSpec::Motor => Sensing::Motor,
-        SensingSpec::Link => Sensing::Link,
-        SensingSpec::MotorAndTip => Sensing::MotorAndTip,
-        SensingSpec::Full => Sensing::Full,
-    };
-    let reference = plan.reference.ok_or_else(|| input_err(NO_REFERENCE))?;
-    let rate = plan.rate.ok_or_else(|| input_err(NO_CONTROLLER))?;
-    let mut spec = ControlSpec::new(controller, reference, sensing, rate);
-    if let Some(a) = plan.allocation {
-        spec = spec.with_allocation(a);
-    }
-    if let Some(d) = plan.disturbance {
-        spec = spec.with_disturbance(d);
-    }
+    let (q0, v0) = (plan.q0.clone(), plan.v0.clone());
+    let spec = control_spec(&model, c, plan)?;
     let dir = s.output.dir.clone();
-    std::fs::create_dir_all(&dir)
-        .map_err(|e| JobError::Output(format!("{}: cannot create: {e}", dir.display())))?;
-    let mut sim = Simulator::with_control(RobotSystem::new(&model), &s.integrator, q0, v0, spec)
-        .map_err(input_err)?;
-    sim.set_sample_interval(s.output.dt).map_err(input_err)?;
-    let mut states = StatesWriter::create(&model, dir.join(crate::output::STATES_CSV))
-        .map_err(|e| JobError::Output(e.to_string()))?;
-    let mut header = vec!["t".to_string()];
-    for j in &map.names {
-        header.extend([
-            format!("ref.{j}"),
-            format!("err.{j}"),
-            format!("desired.{j}"),
-            format!("allocated.{j}"),
-        ]);
-    }
-    header.push("qp_status".into());
-    let mut tracking = TableWriter::create(dir.join("tracking.csv"), &header)
-        .map_err(|e| JobError::Output(e.to_string()))?;
+    crate::output::create_dir(&dir)?;
+    let mut sim = Simulator::with_control(RobotSystem::new(&model), &s.integrator, &q0, &v0, spec)?;
+    sim.set_sample_interval(s.output.dt)?;
+    let mut states = StatesWriter::create(&model, dir.join(crate::output::STATES_CSV))?;
+    let mut tracking = TableWriter::create(dir.join("tracking.csv"), &tracking_header(&map))?;
     let mut energy_data = crate::kane::Data::new(&model);
-    let mut out_err = None;
+    let mut out_err: Option<JobError> = None;
     let mut row: Vec<f64> = Vec::with_capacity(4 * n);
     let started = Instant::now();
     let result = sim.advance_to_with(s.duration, &mut |smp| {
         if let Some(p) = opts.progress.as_mut() {
             p(smp.t, s.duration);
         }
-        let e = crate::kane::energy(&model, &mut energy_data, smp.q, smp.v)
-            .expect("the energy workspace and the samples are the model's")
-            .total;
+        let e = match crate::kane::energy(&model, &mut energy_data, smp.q, smp.v) {
+            Ok(e) => e.total,
+            Err(err) => {
+                out_err = Some(err.into());
+                return Flow::Stop;
+            }
+        };
         if let Err(err) = states.write_row(
             smp.t,
             smp.q.as_slice(),
@@ -438,7 +450,7 @@ pub fn run_tracking(
             smp.tau.as_slice(),
             e,
         ) {
-            out_err = Some(err.to_string());
+            out_err = Some(err.into());
             return Flow::Stop;
         }
         if let Some(cv) = smp.control {
@@ -451,7 +463,7 @@ pub fn run_tracking(
             fields.extend(row.iter().map(|x| Field::F64(*x)));
             fields.push(Field::Str(cv.status.name()));
             if let Err(err) = tracking.write_row(&fields) {
-                out_err = Some(err.to_string());
+                out_err = Some(err.into());
                 return Flow::Stop;
             }
         }
@@ -462,15 +474,11 @@ pub fn run_tracking(
     });
     let wall_time = started.elapsed().as_secs_f64();
     if let Some(e) = out_err {
-        return Err(JobError::Output(e));
+        return Err(e);
     }
     let max_tip = states.max_tip().to_vec();
-    states
-        .finish()
-        .map_err(|e| JobError::Output(e.to_string()))?;
-    tracking
-        .finish()
-        .map_err(|e| JobError::Output(e.to_string()))?;
+    states.finish()?;
+    tracking.finish()?;
     let metrics = sim.metrics();
     let inputs = SummaryInputs {
         robot: s.robot.clone(),
@@ -511,13 +519,10 @@ pub fn run_tracking(
         "thresholds_exceeded".into(),
         serde_json::to_value(&exceeded).unwrap_or_default(),
     );
-    summary
-        .write(dir.join(crate::output::SUMMARY_JSON))
-        .map_err(|e| JobError::Output(e.to_string()))?;
+    summary.write(dir.join(crate::output::SUMMARY_JSON))?;
     if s.output.plots && result.samples > 1 {
         let popts = crate::output::plot::PlotOptions::for_model(&model);
-        crate::output::plot::plot_states(&dir.join(crate::output::STATES_CSV), None, &dir, &popts)
-            .map_err(|e| JobError::Output(e.to_string()))?;
+        crate::output::plot::plot_states(&dir.join(crate::output::STATES_CSV), None, &dir, &popts)?;
     }
     Ok(TrackResult {
         summary,

@@ -6,20 +6,22 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
+use std::time::Instant;
 
 use flexkane_integrators::Flow;
 use nalgebra::{DVector, Vector3};
 
 use super::collisions::CollisionMonitor;
-use super::inputs::{actuated_coordinate, ConstantTorque, TorqueInput, TorqueSeries};
-use super::run::{run_sampled, RunReport};
-use super::scenario::{MotorMode, Scenario};
-use super::system::RobotSystem;
 use crate::io::{load_robot, LoadOptions};
+use crate::kane::{self, Data};
 use crate::model::Model;
+use crate::output::create_dir;
 use crate::output::csv::StatesWriter;
 use crate::output::plot::{plot_states, PlotOptions};
 use crate::output::summary::{Inputs as SummaryInputs, IntegratorInfo, IntegratorStats, Summary};
+use crate::sim::inputs::scenario_torques;
+use crate::sim::scenario::{MotorMode, Scenario};
+use crate::sim::{AdvanceResult, RobotSystem, Simulator};
 use crate::state::NamedState;
 
 /// Options of a job beyond the scenario.
@@ -59,116 +61,6 @@ impl JobResult {
 
 pub use super::error::JobError;
 
-/// Read a torque CSV: a `t` column \[s\], then one column per joint name.
-pub fn read_torque_series(path: &Path, model: &Model) -> Result<TorqueSeries, String> {
-    let mut rdr = csv::Reader::from_path(path)
-        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let header: Vec<String> = rdr
-        .headers()
-        .map_err(|e| format!("{}:1: {e}", path.display()))?
-        .iter()
-        .map(str::to_string)
-        .collect();
-    if header.first().map(String::as_str) != Some("t") {
-        return Err(format!(
-            "{}:1: error: first column must be `t` [s], got {:?}",
-            path.display(),
-            header.first()
-        ));
-    }
-    let mut coords = Vec::new();
-    for name in &header[1..] {
-        let c = actuated_coordinate(model, name).ok_or_else(|| {
-            let joints: Vec<&str> = model.joints().map(|(_, j)| j.name.as_str()).collect();
-            format!(
-                "{}:1: error: column \"{name}\": no moving joint of that name; joints are: {}",
-                path.display(),
-                joints.join(", ")
-            )
-        })?;
-        coords.push(c);
-    }
-    let mut times = Vec::new();
-    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); coords.len()];
-    for (row, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(|e| format!("{}:{}: {e}", path.display(), row + 2))?;
-        let mut vals = rec.iter().map(|s| s.trim().parse::<f64>());
-        let parse_err = |col: usize| {
-            format!(
-                "{}:{}: error: column {} is not a number",
-                path.display(),
-                row + 2,
-                col + 1
-            )
-        };
-        times.push(
-            vals.next()
-                .ok_or_else(|| parse_err(0))?
-                .map_err(|_| parse_err(0))?,
-        );
-        for (k, col) in cols.iter_mut().enumerate() {
-            col.push(
-                vals.next()
-                    .ok_or_else(|| parse_err(k + 1))?
-                    .map_err(|_| parse_err(k + 1))?,
-            );
-        }
-    }
-    TorqueSeries::new(times, coords.into_iter().zip(cols).collect())
-        .map_err(|e| format!("{}: error: {e}", path.display()))
-}
-
-/// The constant torque vector of a scenario.
-fn constant_torques(s: &Scenario, model: &Model) -> Result<DVector<f64>, String> {
-    let mut tau = DVector::zeros(model.dof());
-    for (joint, value) in &s.inputs.torques {
-        let c = actuated_coordinate(model, joint).ok_or_else(|| {
-            let joints: Vec<&str> = model.joints().map(|(_, j)| j.name.as_str()).collect();
-            format!(
-                "error: inputs.torques.{joint}: no moving joint of that name; joints are: {}",
-                joints.join(", ")
-            )
-        })?;
-        tau[c] += value;
-    }
-    Ok(tau)
-}
-
-/// Constant torques plus an optional series.
-struct Combined {
-    constant: DVector<f64>,
-    series: Option<TorqueSeries>,
-}
-
-impl TorqueInput for Combined {
-    fn torques(&mut self, t: f64, q: &DVector<f64>, v: &DVector<f64>, tau: &mut DVector<f64>) {
-        match &mut self.series {
-            Some(s) => {
-                s.torques(t, q, v, tau);
-                *tau += &self.constant;
-            }
-            None => tau.copy_from(&self.constant),
-        }
-    }
-}
-
-/// The torque input of a scenario's `inputs:` block: constant torques plus an optional series.
-pub fn scenario_torques<'m>(
-    s: &Scenario,
-    model: &Model,
-) -> Result<Box<dyn TorqueInput + 'm>, JobError> {
-    let series = match &s.inputs.series {
-        Some(p) => Some(read_torque_series(p, model).map_err(JobError::Input)?),
-        None => None,
-    };
-    let constant = constant_torques(s, model).map_err(JobError::Input)?;
-    Ok(if series.is_none() && constant.iter().all(|x| *x == 0.0) {
-        Box::new(ConstantTorque(constant))
-    } else {
-        Box::new(Combined { constant, series })
-    })
-}
-
 /// What collision checking needs besides the model: the URDF it came from and where its meshes
 /// are.
 struct RobotSource<'a> {
@@ -188,23 +80,15 @@ fn run_model(
     dir: &Path,
     inputs: SummaryInputs,
     opts: &mut JobOptions<'_>,
-) -> Result<(Summary, RunReport), JobError> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| JobError::Output(format!("{}: cannot create: {e}", dir.display())))?;
+) -> Result<(Summary, AdvanceResult), JobError> {
+    create_dir(dir)?;
     let input = scenario_torques(s, model)?;
     let mut system = RobotSystem::new(model).with_input(input);
-    let mut v0 = v0.clone();
     if s.inputs.motors == MotorMode::Locked {
+        // Held coordinates do not move (the simulator starts them at rest).
         system.lock_motors();
-        // Held coordinates do not move.
-        for (c, _) in system.held_state(0.0) {
-            v0[c] = 0.0;
-        }
     }
-    let v0 = &v0;
-    let states = dir.join(crate::output::STATES_CSV);
-    let mut writer =
-        StatesWriter::create(model, &states).map_err(|e| JobError::Output(e.to_string()))?;
+    let mut writer = StatesWriter::create(model, dir.join(crate::output::STATES_CSV))?;
     let mut monitor = match &s.collision {
         Some(c) => Some(CollisionMonitor::new(
             model,
@@ -220,41 +104,52 @@ fn run_model(
     let mut collision_error = None;
     let t_end = s.duration;
     let every_step = s.collision.as_ref().is_some_and(|c| c.every_step);
-    let report = run_sampled(
-        &mut system,
-        &s.integrator,
-        q0,
-        v0,
-        t_end,
-        s.output.dt,
-        every_step,
-        opts.stop,
-        &mut |sample| {
-            if sample.on_grid {
-                if let Err(e) = writer.write_row(
-                    sample.t,
-                    sample.q.as_slice(),
-                    sample.v.as_slice(),
-                    sample.tau.as_slice(),
-                    sample.energy,
-                ) {
-                    write_error = Some(e.to_string());
+    let start = Instant::now();
+    let mut sim = Simulator::new(system, &s.integrator, q0, v0)?;
+    sim.set_sample_interval(s.output.dt)?;
+    sim.set_end_samples(true);
+    sim.set_every_step(every_step);
+    if let Some(flag) = opts.stop {
+        sim.set_stop_flag(flag);
+    }
+    let mut energy_data = Data::new(model);
+    let mut energy_error = None;
+    let result = sim.advance_to_with(t_end, &mut |sample| {
+        if sample.on_grid {
+            let energy = match kane::energy(model, &mut energy_data, sample.q, sample.v) {
+                Ok(e) => e.total,
+                Err(e) => {
+                    energy_error = Some(e);
                     return Flow::Stop;
                 }
-                if let Some(p) = opts.progress.as_mut() {
-                    p(sample.t, t_end);
-                }
+            };
+            if let Err(e) = writer.write_row(
+                sample.t,
+                sample.q.as_slice(),
+                sample.v.as_slice(),
+                sample.tau.as_slice(),
+                energy,
+            ) {
+                write_error = Some(e);
+                return Flow::Stop;
             }
-            match monitor.as_mut().map(|m| m.sample(sample.t, sample.q)) {
-                Some(Err(e)) => {
-                    collision_error = Some(e);
-                    Flow::Stop
-                }
-                Some(Ok(flow)) => flow,
-                None => Flow::Continue,
+            if let Some(p) = opts.progress.as_mut() {
+                p(sample.t, t_end);
             }
-        },
-    )?;
+        }
+        match monitor.as_mut().map(|m| m.sample(sample.t, sample.q)) {
+            Some(Err(e)) => {
+                collision_error = Some(e);
+                Flow::Stop
+            }
+            Some(Ok(flow)) => flow,
+            None => Flow::Continue,
+        }
+    });
+    let wall_time = start.elapsed().as_secs_f64();
+    if let Some(e) = energy_error {
+        return Err(e.into());
+    }
     if let Some(e) = write_error {
         return Err(JobError::Output(e));
     }
@@ -263,21 +158,20 @@ fn run_model(
     }
     let max_tip = writer.max_tip().to_vec();
     let drift = writer.energy_drift();
-    writer
-        .finish()
-        .map_err(|e| JobError::Output(e.to_string()))?;
+    writer.finish()?;
     let mut summary = Summary::new(inputs, model);
+    let stats = &result.stats;
     summary.integrator = IntegratorStats {
-        accepted_steps: report.stats.accepted_steps,
-        rejected_steps: report.stats.rejected_steps,
-        f_evals: report.stats.f_evals,
-        jacobian_evals: report.stats.jacobian_evals,
-        factorizations: report.stats.factorizations,
-        newton_iterations: report.stats.newton_iterations,
+        accepted_steps: stats.accepted_steps,
+        rejected_steps: stats.rejected_steps,
+        f_evals: stats.f_evals,
+        jacobian_evals: stats.jacobian_evals,
+        factorizations: stats.factorizations,
+        newton_iterations: stats.newton_iterations,
     };
-    summary.wall_time = report.wall_time;
-    summary.final_time = report.t_final;
-    summary.stop = report.stop.clone();
+    summary.wall_time = wall_time;
+    summary.final_time = result.t;
+    summary.stop = result.status.clone();
     if let Some(m) = monitor {
         if let Some(reason) = m.stop_reason() {
             summary.stop = reason.clone();
@@ -287,10 +181,8 @@ fn run_model(
     summary.max_tip = max_tip;
     // Energy drift is meaningful only when energy is an invariant.
     summary.energy_drift = if is_undamped(model, s) { drift } else { None };
-    summary
-        .write(dir.join(crate::output::SUMMARY_JSON))
-        .map_err(|e| JobError::Output(e.to_string()))?;
-    Ok((summary, report))
+    summary.write(dir.join(crate::output::SUMMARY_JSON))?;
+    Ok((summary, result))
 }
 
 /// No damping anywhere and no applied torque: total energy is an invariant.
@@ -314,7 +206,7 @@ pub fn run_scenario(s: &Scenario, mut opts: JobOptions<'_>) -> Result<JobResult,
         .scenario_path
         .clone()
         .unwrap_or_else(|| PathBuf::from("scenario"));
-    s.check_blocks(&blocks_path, super::scenario::Runner::Simulate)?;
+    s.check_blocks(&blocks_path, crate::sim::scenario::Runner::Simulate)?;
     let load = LoadOptions {
         flexibility: s.flexibility.clone(),
         package_paths: s.package_paths.clone(),
@@ -406,8 +298,7 @@ pub fn run_scenario(s: &Scenario, mut opts: JobOptions<'_>) -> Result<JobResult,
             rigid_states.as_deref(),
             &dir,
             &popts,
-        )
-        .map_err(|e| JobError::Output(e.to_string()))?;
+        )?;
         files.extend(written);
     }
     Ok(JobResult {

@@ -15,9 +15,9 @@ use flexkane_integrators::{IntegratorConfig, Method, Tolerance};
 use serde_json::{json, Map, Value};
 
 use super::job::{run_scenario, JobError, JobOptions};
-use super::scenario::{MotorMode, Scenario, ScenarioError};
 use crate::output::plot::Table;
 use crate::output::OutputError;
+use crate::sim::scenario::{MotorMode, Scenario, ScenarioError};
 
 /// The overrides of `flexkane simulate`, one field per command-line option (`None` / empty /
 /// `false`: keep the scenario's value).

@@ -44,13 +44,14 @@ use nalgebra::{DVector, Isometry3};
 use serde_json::{json, Value};
 
 use super::error::JobError;
-pub use super::spec::CollisionConfig;
-use super::status::StopReason;
 use crate::collision::tracker::ClearanceTracker;
 use crate::collision::CollisionWorld;
 use crate::io::resolve_mesh_path;
 use crate::kane::{self, Data};
 use crate::model::Model;
+use crate::output::OutputError;
+pub use crate::sim::spec::CollisionConfig;
+use crate::sim::status::StopReason;
 
 /// The mesh resolver of a robot: `package://` URIs through `package_paths` (then
 /// `ROS_PACKAGE_PATH`), relative paths against the URDF's folder.
@@ -114,7 +115,10 @@ impl<'m> CollisionMonitor<'m> {
         let env = config.environment()?;
         let resolve = mesh_resolver(urdf_dir, package_paths);
         let world = CollisionWorld::new(model, urdf, &env, &resolve, config.options())?;
-        let output = |e: std::io::Error| JobError::Output(format!("{}: {e}", csv_path.display()));
+        let output = |source| OutputError::Io {
+            path: csv_path.to_path_buf(),
+            source,
+        };
         let file = File::create(csv_path).map_err(output)?;
         let mut out = BufWriter::new(file);
         writeln!(out, "{CSV_HEADER}").map_err(output)?;
@@ -145,7 +149,10 @@ impl<'m> CollisionMonitor<'m> {
             return Ok(Flow::Continue);
         }
         let path = &self.path;
-        let output = |e: std::io::Error| JobError::Output(format!("{}: {e}", path.display()));
+        let output = |source| OutputError::Io {
+            path: path.clone(),
+            source,
+        };
         for c in &report.colliding {
             let kind = match c.kind {
                 crate::collision::PairKind::SelfCollision => "self",
@@ -196,9 +203,10 @@ impl<'m> CollisionMonitor<'m> {
 
     /// Flush the CSV and return the summary entry (`extra.collisions`, see the module docs).
     pub fn finish(mut self) -> Result<Value, JobError> {
-        self.out
-            .flush()
-            .map_err(|e| JobError::Output(format!("{}: {e}", self.path.display())))?;
+        self.out.flush().map_err(|source| OutputError::Io {
+            path: self.path.clone(),
+            source,
+        })?;
         let t = &self.tracker;
         let first = t.first_contact.map(
             |(k, time)| json!({ "t": time, "link_a": &*t.pairs[k].a, "link_b": &*t.pairs[k].b }),
