@@ -89,9 +89,11 @@
 //!   fields.
 
 pub mod csv;
+#[cfg(feature = "plots")]
 pub mod plot;
 pub mod replay;
 pub mod summary;
+pub mod table;
 
 use std::path::PathBuf;
 

@@ -36,8 +36,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde_json::{json, Value};
 
-use super::plot::Table;
 use super::summary::Summary;
+use super::table::Table;
 use super::OutputError;
 use crate::collision::{load_mesh, CollisionEnv, ObstacleShape, TriangleMesh};
 use crate::io::{load_robot, resolve_mesh_path, LoadError, LoadOptions};

@@ -108,8 +108,9 @@ pub struct Output {
     /// Output directory (relative to the scenario file).
     #[serde(default = "default_dir")]
     pub dir: PathBuf,
-    /// Write PNG/SVG plots.
-    #[serde(default = "yes")]
+    /// Write PNG/SVG plots (default: when the crate is built with its `plots` feature, as it is
+    /// by default).
+    #[serde(default = "plots_default")]
     pub plots: bool,
 }
 
@@ -119,8 +120,8 @@ fn default_dt() -> f64 {
 fn default_dir() -> PathBuf {
     PathBuf::from("out")
 }
-fn yes() -> bool {
-    true
+fn plots_default() -> bool {
+    cfg!(feature = "plots")
 }
 
 impl Default for Output {
@@ -128,7 +129,7 @@ impl Default for Output {
         Output {
             dt: default_dt(),
             dir: default_dir(),
-            plots: true,
+            plots: plots_default(),
         }
     }
 }

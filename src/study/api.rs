@@ -15,7 +15,7 @@ use flexkane_integrators::{IntegratorConfig, Method, Tolerance};
 use serde_json::{json, Map, Value};
 
 use super::job::{run_scenario, JobError, JobOptions};
-use crate::output::plot::Table;
+use crate::output::table::Table;
 use crate::output::OutputError;
 use crate::sim::scenario::{MotorMode, Scenario, ScenarioError};
 

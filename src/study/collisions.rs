@@ -35,20 +35,25 @@
 //! pair `{a, b, kind, min_distance, min_distance_time, first_contact_time}` (`min_distance` null:
 //! the pair never came within the margin).
 
+#[cfg(feature = "collision")]
 use std::fs::File;
+#[cfg(feature = "collision")]
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use flexkane_integrators::Flow;
 use nalgebra::{DVector, Isometry3};
-use serde_json::{json, Value};
+use serde_json::Value;
 
 use super::error::JobError;
+#[cfg(feature = "collision")]
 use crate::collision::tracker::ClearanceTracker;
+#[cfg(feature = "collision")]
 use crate::collision::CollisionWorld;
 use crate::io::resolve_mesh_path;
 use crate::kane::{self, Data};
 use crate::model::Model;
+#[cfg(feature = "collision")]
 use crate::output::OutputError;
 pub use crate::sim::spec::CollisionConfig;
 use crate::sim::status::StopReason;
@@ -81,6 +86,7 @@ pub fn body_poses_world(
 }
 
 /// Checks a robot at the samples of a run; see the module docs for the outputs.
+#[cfg(feature = "collision")]
 pub struct CollisionMonitor<'m> {
     model: &'m Model,
     world: CollisionWorld,
@@ -94,9 +100,11 @@ pub struct CollisionMonitor<'m> {
     stop: Option<StopReason>,
 }
 
+#[cfg(feature = "collision")]
 const CSV_HEADER: &str = "t,link_a,link_b,kind,depth,point_a_x,point_a_y,point_a_z,\
 point_b_x,point_b_y,point_b_z,normal_x,normal_y,normal_z";
 
+#[cfg(feature = "collision")]
 impl<'m> CollisionMonitor<'m> {
     /// Build the collision world of `model` (made from `urdf`, whose file is in `urdf_dir`) for
     /// `config`, and create `csv_path` with its header. Warnings (meshes replaced by boxes with
@@ -209,10 +217,10 @@ impl<'m> CollisionMonitor<'m> {
         })?;
         let t = &self.tracker;
         let first = t.first_contact.map(
-            |(k, time)| json!({ "t": time, "link_a": &*t.pairs[k].a, "link_b": &*t.pairs[k].b }),
+            |(k, time)| serde_json::json!({ "t": time, "link_a": &*t.pairs[k].a, "link_b": &*t.pairs[k].b }),
         );
         let options = self.world.options();
-        Ok(json!({
+        Ok(serde_json::json!({
             "checked_at": "output_samples",
             "samples": t.samples,
             "margin": options.margin,
@@ -223,5 +231,57 @@ impl<'m> CollisionMonitor<'m> {
             "pairs": serde_json::to_value(&t.pairs).unwrap_or(Value::Null),
             "warnings": self.world.warnings(),
         }))
+    }
+}
+
+/// Without the `collision` feature there is no monitor: [`CollisionMonitor::new`] refuses the
+/// `collision:` block (a type with no values, so nothing else can be called).
+#[cfg(not(feature = "collision"))]
+pub enum CollisionMonitor<'m> {
+    #[doc(hidden)]
+    _Never(
+        std::convert::Infallible,
+        std::marker::PhantomData<&'m Model>,
+    ),
+}
+
+#[cfg(not(feature = "collision"))]
+impl<'m> CollisionMonitor<'m> {
+    /// Refuses: this build has no collision checks.
+    pub fn new(
+        _model: &'m Model,
+        _urdf: &urdf_rs::Robot,
+        _urdf_dir: &Path,
+        _package_paths: &[PathBuf],
+        _config: &CollisionConfig,
+        _csv_path: &Path,
+    ) -> Result<Self, JobError> {
+        Err(super::SpecError::Invalid {
+            key: "collision",
+            message: "this build of flexkane has no collision checks (cargo feature `collision`)"
+                .into(),
+        }
+        .into())
+    }
+
+    /// Never called (no monitor exists).
+    pub fn sample(&mut self, _t: f64, _q: &DVector<f64>) -> Result<Flow, JobError> {
+        match *self {
+            Self::_Never(never, _) => match never {},
+        }
+    }
+
+    /// Never called (no monitor exists).
+    pub fn stop_reason(&self) -> Option<&StopReason> {
+        match *self {
+            Self::_Never(never, _) => match never {},
+        }
+    }
+
+    /// Never called (no monitor exists).
+    pub fn finish(self) -> Result<Value, JobError> {
+        match self {
+            Self::_Never(never, _) => match never {},
+        }
     }
 }

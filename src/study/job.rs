@@ -17,7 +17,6 @@ use crate::kane::{self, Data};
 use crate::model::Model;
 use crate::output::create_dir;
 use crate::output::csv::StatesWriter;
-use crate::output::plot::{plot_states, PlotOptions};
 use crate::output::summary::{Inputs as SummaryInputs, IntegratorInfo, IntegratorStats, Summary};
 use crate::sim::inputs::scenario_torques;
 use crate::sim::scenario::{MotorMode, Scenario};
@@ -207,6 +206,7 @@ pub fn run_scenario(s: &Scenario, mut opts: JobOptions<'_>) -> Result<JobResult,
         .clone()
         .unwrap_or_else(|| PathBuf::from("scenario"));
     s.check_blocks(&blocks_path, crate::sim::scenario::Runner::Simulate)?;
+    super::plots::check(s)?;
     let load = LoadOptions {
         flexibility: s.flexibility.clone(),
         package_paths: s.package_paths.clone(),
@@ -292,14 +292,13 @@ pub fn run_scenario(s: &Scenario, mut opts: JobOptions<'_>) -> Result<JobResult,
         rigid_summary = Some(summary);
     }
     if s.output.plots {
-        let popts = PlotOptions::for_model(&model);
-        let written = plot_states(
-            &dir.join(crate::output::STATES_CSV),
+        let states = dir.join(crate::output::STATES_CSV);
+        files.extend(super::plots::write(
+            &model,
+            &states,
             rigid_states.as_deref(),
             &dir,
-            &popts,
-        )?;
-        files.extend(written);
+        )?);
     }
     Ok(JobResult {
         summary,

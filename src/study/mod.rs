@@ -14,6 +14,7 @@ pub mod api;
 pub mod collisions;
 pub mod error;
 pub mod job;
+pub mod plots;
 pub mod sweep;
 pub mod track;
 

@@ -402,6 +402,7 @@ pub fn run_tracking(
         .clone()
         .unwrap_or_else(|| PathBuf::from("scenario"));
     s.check_blocks(&blocks_path, crate::sim::scenario::Runner::Track)?;
+    super::plots::check(s)?;
     if s.reference.is_none() {
         return Err(NO_REFERENCE.into());
     }
@@ -521,8 +522,7 @@ pub fn run_tracking(
     );
     summary.write(dir.join(crate::output::SUMMARY_JSON))?;
     if s.output.plots && result.samples > 1 {
-        let popts = crate::output::plot::PlotOptions::for_model(&model);
-        crate::output::plot::plot_states(&dir.join(crate::output::STATES_CSV), None, &dir, &popts)?;
+        super::plots::write(&model, &dir.join(crate::output::STATES_CSV), None, &dir)?;
     }
     Ok(TrackResult {
         summary,

@@ -2,7 +2,7 @@
 //! own `run_<i>/`), skipping those whose summary records the same inputs, and `sweep.csv` with
 //! one row per run in run order.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use serde_json::{Map, Value};
@@ -80,27 +80,29 @@ impl Sweep {
             message: format!("cannot create: {e}"),
         })?;
         let results: Mutex<Vec<RunOutcome>> = Mutex::new(Vec::with_capacity(mine.len()));
-        let done = std::sync::atomic::AtomicUsize::new(0);
+        let done = AtomicUsize::new(0);
         let jobs = opts
             .jobs
             .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
             .max(1);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(jobs)
-            .build()
-            .map_err(|e| SweepError::Shard(format!("cannot start {jobs} threads: {e}")))?;
-        pool.install(|| {
-            use rayon::prelude::*;
-            mine.par_iter().for_each(|&i| {
-                let outcome = self.run_one(i, opts);
-                let n = done.fetch_add(1, Ordering::SeqCst) + 1;
-                if let Some(cb) = opts.on_done {
-                    cb(n, mine.len(), &outcome);
-                }
-                if let Ok(mut r) = results.lock() {
-                    r.push(outcome);
-                }
-            });
+        // Workers pull the next run from a shared counter (the order of `sweep.csv` is the run
+        // order whatever the thread count).
+        let next = AtomicUsize::new(0);
+        std::thread::scope(|scope| {
+            for _ in 0..jobs.min(mine.len()) {
+                scope.spawn(|| loop {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(&i) = mine.get(k) else { break };
+                    let outcome = self.run_one(i, opts);
+                    let n = done.fetch_add(1, Ordering::SeqCst) + 1;
+                    if let Some(cb) = opts.on_done {
+                        cb(n, mine.len(), &outcome);
+                    }
+                    if let Ok(mut r) = results.lock() {
+                        r.push(outcome);
+                    }
+                });
+            }
         });
         let mut results = results.into_inner().unwrap_or_default();
         results.sort_by_key(|r| r.index);
