@@ -95,7 +95,8 @@ fn spin_up(omega_s: f64, stiffening: bool) -> Outcome {
     };
     let r = sim.advance_to_with(T_END, &mut |s| {
         let tip = kane::tip_deflections(&model, s.q)
-            .next()
+            .ok()
+            .and_then(|mut tips| tips.next())
             .map(|d| d.displacement_beam.y)
             .unwrap_or(0.0);
         let (_, _, a) = profile(omega_s, s.t);

@@ -114,6 +114,7 @@ fn static_tip(model: &Model) -> f64 {
         }
     }
     let tip = kane::tip_deflections(model, &q)
+        .unwrap()
         .next()
         .unwrap()
         .displacement_body
@@ -271,6 +272,7 @@ pub fn spin_up(kin: Kin, omega_s: f64, t_end: f64) -> f64 {
         q[0] = th;
         v[0] = w;
         let tip = kane::tip_deflections(&model, &q)
+            .unwrap()
             .next()
             .unwrap()
             .displacement_body

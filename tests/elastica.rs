@@ -124,7 +124,7 @@ fn static_tip(model: &Model) -> (f64, f64) {
             q[i] += dx[a];
         }
     }
-    let tip = kane::tip_deflections(model, &q).next().unwrap();
+    let tip = kane::tip_deflections(model, &q).unwrap().next().unwrap();
     (-tip.displacement_beam.z, -tip.displacement_beam.x)
 }
 

@@ -911,11 +911,21 @@ fn model_from_urdf_and_by_name_helpers() {
         e.to_string().contains("\"elbow\"") && e.to_string().contains("joint2.motor"),
         "{e}"
     );
-    let tip = flexkane::kane::tip_deflection(&model, &q, "link2").unwrap();
+    let tip = flexkane::kane::tip_deflection(&model, &q, "link2")
+        .unwrap()
+        .unwrap();
     // A clamped-mass mode is scaled to a tip value of 1: the tip z deflection is e_z1.
     assert!((tip.displacement_beam.z - 0.05).abs() < 1e-12, "{tip:?}");
     assert!(tip.displacement_beam.x < 0.0, "foreshortened: {tip:?}");
-    assert!(flexkane::kane::tip_deflection(&model, &q, "link3").is_none());
+    assert!(flexkane::kane::tip_deflection(&model, &q, "link3")
+        .unwrap()
+        .is_none());
+    // A q of the wrong length is an error, not a panic.
+    let short = nalgebra::DVector::zeros(model.dof() - 1);
+    assert!(matches!(
+        flexkane::kane::tip_deflections(&model, &short),
+        Err(flexkane::kane::DynamicsError::Dimension { .. })
+    ));
     // A failed load carries the positioned diagnostics.
     let err = flexkane::model::Model::from_urdf(
         repo().join("robots/invalid/unclosed_tag.urdf"),

@@ -204,7 +204,7 @@ fn rows_read_back_to_the_written_values() {
         for (k, &c) in actuated.iter().enumerate() {
             assert!(same(x[1 + 2 * n + k], tau[c]), "{}", header[1 + 2 * n + k]);
         }
-        let tips: Vec<_> = kane::tip_deflections(&model, q).collect();
+        let tips: Vec<_> = kane::tip_deflections(&model, q).unwrap().collect();
         assert_eq!(tips.len(), 2);
         for (k, tip) in tips.iter().enumerate() {
             let (y, z) = (x[1 + 2 * n + 5 + 2 * k], x[2 + 2 * n + 5 + 2 * k]);

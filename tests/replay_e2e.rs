@@ -265,7 +265,7 @@ fn check_fall(exe: &Path, flex: &str, t_end: &str, at: &[f64], screenshots: bool
                 .map(|n| states.column(n).unwrap()[row]),
         );
         forward_kinematics(&model, &mut data, &q).unwrap();
-        for tip in tip_deflections(&model, &q) {
+        for tip in tip_deflections(&model, &q).unwrap() {
             let body = &model.bodies[tip.body];
             let name = &body.links[0].0;
             let modes = body.modes.as_ref().unwrap();

@@ -182,6 +182,7 @@ fn payload_hangs_at_the_foreshortened_tip() {
     let u = modes.foreshortening(modes.length, e);
     assert!(u < -1e-3, "foreshortening {u}");
     let tip = kane::tip_deflections(&model, &q)
+        .unwrap()
         .find(|t| t.body == 2)
         .unwrap();
     assert_relative_eq!(tip.displacement_beam.x, u, epsilon = 1e-12);

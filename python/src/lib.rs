@@ -479,7 +479,7 @@ fn tip_deflections<'py>(
     let d = &mut *data;
     read_vector(q, "q", &mut d.q)?;
     let out = PyDict::new(py);
-    for t in kane::tip_deflections(&model.model, &d.q) {
+    for t in kane::tip_deflections(&model.model, &d.q).map_err(dyn_error)? {
         let name = &model.model.bodies[t.body].name;
         let yz = [t.displacement_beam.y, t.displacement_beam.z];
         out.set_item(name, PyArray1::from_slice(py, &yz))?;

@@ -128,7 +128,7 @@ impl Measurement {
             }
         }
         if s.has_tip() {
-            for (k, d) in kane::tip_deflections(model, q).enumerate() {
+            for (k, d) in kane::tip_deflections_of(model, q).enumerate() {
                 self.tip[2 * k] = d.displacement_beam.y;
                 self.tip[2 * k + 1] = d.displacement_beam.z;
             }

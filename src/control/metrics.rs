@@ -163,7 +163,7 @@ impl MetricsRecorder {
                 self.res_err[i].add(e);
             }
         }
-        for (k, d) in kane::tip_deflections(model, q).enumerate() {
+        for (k, d) in kane::tip_deflections_of(model, q).enumerate() {
             let (y, z) = (d.displacement_beam.y, d.displacement_beam.z);
             self.max_tip[k] = self.max_tip[k].max((y * y + z * z).sqrt());
             if settle {

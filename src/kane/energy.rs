@@ -112,8 +112,22 @@ pub struct TipDeflection {
     pub rotation_body: Vector3<f64>,
 }
 
-/// Tip deflection of every flexible link for coordinates `q` (no workspace needed).
+/// Tip deflection of every flexible link for coordinates `q` (no workspace needed), in the
+/// order of [`Model::flexible_bodies`].
+///
+/// # Errors
+/// [`DynamicsError::Dimension`] when `q` is not of length [`Model::dof`].
 pub fn tip_deflections<'a>(
+    model: &'a Model,
+    q: &'a DVector<f64>,
+) -> Result<impl Iterator<Item = TipDeflection> + 'a, DynamicsError> {
+    super::dynamics::check(model, "q", q)?;
+    Ok(tip_deflections_of(model, q))
+}
+
+/// [`tip_deflections`] for a `q` known to be of the model's length (the simulation's own
+/// states).
+pub(crate) fn tip_deflections_of<'a>(
     model: &'a Model,
     q: &'a DVector<f64>,
 ) -> impl Iterator<Item = TipDeflection> + 'a {
@@ -135,7 +149,16 @@ pub fn tip_deflections<'a>(
 
 /// Tip deflection of the flexible link `link` (a URDF link name) for coordinates `q`; `None`
 /// when the model has no such link or it is not flexible.
-pub fn tip_deflection(model: &Model, q: &DVector<f64>, link: &str) -> Option<TipDeflection> {
-    let body = model.body_of_link(link)?;
-    tip_deflections(model, q).find(|t| t.body == body)
+///
+/// # Errors
+/// [`DynamicsError::Dimension`] when `q` is not of length [`Model::dof`].
+pub fn tip_deflection(
+    model: &Model,
+    q: &DVector<f64>,
+    link: &str,
+) -> Result<Option<TipDeflection>, DynamicsError> {
+    let tips = tip_deflections(model, q)?;
+    Ok(model
+        .body_of_link(link)
+        .and_then(|body| tips.into_iter().find(|t| t.body == body)))
 }

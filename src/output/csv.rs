@@ -231,7 +231,7 @@ impl StatesWriter {
             let mut factors = Vec::with_capacity(count);
             for c in start..start + count {
                 unit[c] = 1.0;
-                if let Some(d) = kane::tip_deflections(model, &unit).find(|d| d.body == body) {
+                if let Some(d) = kane::tip_deflections_of(model, &unit).find(|d| d.body == body) {
                     factors.push((c, d.displacement_beam.y, d.displacement_beam.z));
                 }
                 unit[c] = 0.0;
