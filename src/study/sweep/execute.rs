@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 use super::merge::shard_file_name;
 use super::plan::{PreparedRun, Sweep};
-use super::spec::{value_text, SweepError, RECORD_PREFIX};
+use super::spec::{value_text, ShardError, SweepError, RECORD_PREFIX};
 use crate::output::csv::{Field, TableWriter};
 use crate::output::summary::Summary;
 use crate::output::OutputError;
@@ -68,17 +68,12 @@ impl Sweep {
     pub fn execute(&self, opts: &ExecOptions<'_>) -> Result<SweepOutcome, SweepError> {
         let (shard, shards) = opts.shard.unwrap_or((0, 1));
         if shards == 0 || shard >= shards {
-            return Err(SweepError::Shard(format!(
-                "--shard {shard}/{shards}: expected I/N with 0 ≤ I < N"
-            )));
+            return Err(ShardError::Range { shard, shards }.into());
         }
         let mine: Vec<usize> = (0..self.runs.len())
             .filter(|i| i % shards == shard)
             .collect();
-        std::fs::create_dir_all(&self.dir).map_err(|e| SweepError::Io {
-            path: self.dir.clone(),
-            message: format!("cannot create: {e}"),
-        })?;
+        crate::output::create_dir(&self.dir)?;
         let results: Mutex<Vec<RunOutcome>> = Mutex::new(Vec::with_capacity(mine.len()));
         let done = AtomicUsize::new(0);
         let jobs = opts
@@ -116,25 +111,20 @@ impl Sweep {
                     .join(format!("timing.shard-{shard}-of-{shards}.csv")),
             )
         };
-        let io = |e: OutputError| SweepError::Io {
-            path: csv.clone(),
-            message: e.to_string(),
-        };
-        let mut w = TableWriter::create(&csv, &self.header()).map_err(io)?;
-        let mut t = TableWriter::create(&timing, &["run", "wall_time", "skipped"]).map_err(io)?;
+        let mut w = TableWriter::create(&csv, &self.header())?;
+        let mut t = TableWriter::create(&timing, &["run", "wall_time", "skipped"])?;
         for r in &results {
             if let Ok(s) = &r.result {
-                self.write_row(&mut w, r.index, s).map_err(io)?;
+                self.write_row(&mut w, r.index, s)?;
                 t.write_row(&[
                     Field::U64(r.index as u64),
                     Field::F64(s.wall_time),
                     Field::U64(u64::from(r.skipped)),
-                ])
-                .map_err(io)?;
+                ])?;
             }
         }
-        w.finish().map_err(io)?;
-        t.finish().map_err(io)?;
+        w.finish()?;
+        t.finish()?;
         Ok(SweepOutcome { csv, runs: results })
     }
 

@@ -4,7 +4,8 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use super::spec::SweepError;
+use super::spec::{ShardError, ShardSyntax, SweepError};
+use crate::output::OutputError;
 
 /// File name of shard `i` of `n`: `sweep.shard-<i>-of-<n>.csv`.
 pub fn shard_file_name(i: usize, n: usize) -> String {
@@ -12,20 +13,20 @@ pub fn shard_file_name(i: usize, n: usize) -> String {
 }
 
 /// Parse `I/N`.
-pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+pub fn parse_shard(s: &str) -> Result<(usize, usize), ShardSyntax> {
     let (i, n) = s
         .split_once('/')
-        .ok_or_else(|| format!("expected I/N (e.g. 0/4), got \"{s}\""))?;
+        .ok_or_else(|| ShardSyntax::NotAFraction(s.to_string()))?;
     let i: usize = i
         .trim()
         .parse()
-        .map_err(|_| format!("\"{i}\" is not a shard index"))?;
+        .map_err(|_| ShardSyntax::Index(i.to_string()))?;
     let n: usize = n
         .trim()
         .parse()
-        .map_err(|_| format!("\"{n}\" is not a shard count"))?;
+        .map_err(|_| ShardSyntax::Count(n.to_string()))?;
     if n == 0 || i >= n {
-        return Err(format!("shard {i}/{n}: expected 0 ≤ I < N"));
+        return Err(ShardSyntax::Range(i, n));
     }
     Ok((i, n))
 }
@@ -34,9 +35,11 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 /// (rows copied verbatim). `runs` is the sweep's run count: every run must appear exactly once.
 /// Returns the path written.
 pub fn merge_shards(dir: &Path, runs: usize) -> Result<PathBuf, SweepError> {
-    let io = |p: &Path, e: std::io::Error| SweepError::Io {
-        path: p.to_path_buf(),
-        message: e.to_string(),
+    let io = |p: &Path, source| {
+        SweepError::Output(OutputError::Io {
+            path: p.to_path_buf(),
+            source,
+        })
     };
     let mut files: Vec<(usize, usize, PathBuf)> = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
@@ -56,27 +59,30 @@ pub fn merge_shards(dir: &Path, runs: usize) -> Result<PathBuf, SweepError> {
     let counts: BTreeSet<usize> = files.iter().map(|f| f.1).collect();
     let n = match counts.len() {
         0 => {
-            return Err(SweepError::Shard(format!(
-                "{}: no sweep.shard-I-of-N.csv files to merge",
-                dir.display()
-            )))
+            return Err(ShardError::NoFiles {
+                dir: dir.to_path_buf(),
+            }
+            .into())
         }
         1 => counts.into_iter().next().unwrap_or(1),
         _ => {
-            return Err(SweepError::Shard(format!(
-                "{}: shard files of different shard counts {counts:?}; remove the stale ones",
-                dir.display()
-            )))
+            return Err(ShardError::MixedCounts {
+                dir: dir.to_path_buf(),
+                counts: counts.into_iter().collect(),
+            }
+            .into())
         }
     };
     files.sort();
     let have: Vec<usize> = files.iter().map(|f| f.0).collect();
     let missing: Vec<usize> = (0..n).filter(|i| !have.contains(i)).collect();
     if !missing.is_empty() {
-        return Err(SweepError::Shard(format!(
-            "{}: shards {missing:?} of {n} are missing",
-            dir.display()
-        )));
+        return Err(ShardError::Missing {
+            dir: dir.to_path_buf(),
+            missing,
+            count: n,
+        }
+        .into());
     }
     let mut header: Option<String> = None;
     let mut rows: Vec<(usize, String)> = Vec::new();
@@ -86,12 +92,7 @@ pub fn merge_shards(dir: &Path, runs: usize) -> Result<PathBuf, SweepError> {
         let h = lines.next().unwrap_or("").to_string();
         match &header {
             None => header = Some(h),
-            Some(h0) if *h0 != h => {
-                return Err(SweepError::Shard(format!(
-                    "{}: header differs from the other shards' (a different sweep?)",
-                    p.display()
-                )))
-            }
+            Some(h0) if *h0 != h => return Err(ShardError::Header { path: p.clone() }.into()),
             Some(_) => {}
         }
         for (k, l) in lines.enumerate() {
@@ -99,8 +100,9 @@ pub fn merge_shards(dir: &Path, runs: usize) -> Result<PathBuf, SweepError> {
                 .split(',')
                 .next()
                 .and_then(|x| x.parse::<usize>().ok())
-                .ok_or_else(|| {
-                    SweepError::Shard(format!("{}:{}: no run index", p.display(), k + 2))
+                .ok_or_else(|| ShardError::NoRunIndex {
+                    path: p.clone(),
+                    line: k + 2,
                 })?;
             rows.push((idx, l.to_string()));
         }
@@ -114,11 +116,13 @@ pub fn merge_shards(dir: &Path, runs: usize) -> Result<PathBuf, SweepError> {
             .copied()
             .filter(|i| !got.contains(i))
             .collect();
-        return Err(SweepError::Shard(format!(
-            "{}: the shard files hold {} rows for {runs} runs (missing runs: {missing:?}); run the missing shards first",
-            dir.display(),
-            got.len()
-        )));
+        return Err(ShardError::Incomplete {
+            dir: dir.to_path_buf(),
+            rows: got.len(),
+            runs,
+            missing,
+        }
+        .into());
     }
     let mut out = header.unwrap_or_default();
     out.push('\n');

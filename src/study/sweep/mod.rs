@@ -68,4 +68,6 @@ pub mod spec;
 pub use execute::{ExecOptions, RunOutcome, SweepOutcome};
 pub use merge::{merge_shards, parse_shard, shard_file_name};
 pub use plan::{PreparedRun, RunSpec, Sweep};
-pub use spec::{value_text, ParamSpec, Parameter, SweepError, SweepMode, SweepOutput};
+pub use spec::{
+    value_text, ParamSpec, Parameter, ShardError, ShardSyntax, SweepError, SweepMode, SweepOutput,
+};

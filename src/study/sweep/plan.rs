@@ -74,9 +74,9 @@ impl Sweep {
     /// base scenario and its robot, check every parameter path against them, expand the runs and
     /// build and validate each run's scenario.
     pub fn from_file(path: &Path) -> Result<Sweep, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SweepError::Io {
+        let text = std::fs::read_to_string(path).map_err(|source| SweepError::Read {
             path: path.to_path_buf(),
-            message: format!("cannot read: {e}"),
+            source,
         })?;
         let file: SweepFile = serde_norway::from_str(&text).map_err(|e| {
             let (line, column) = e
@@ -140,13 +140,13 @@ impl Sweep {
         };
         let overlay = match &scenario.flexibility {
             Some(f) => {
-                let t = std::fs::read_to_string(f).map_err(|e| SweepError::Io {
+                let t = std::fs::read_to_string(f).map_err(|source| SweepError::Read {
                     path: f.clone(),
-                    message: format!("cannot read: {e}"),
+                    source,
                 })?;
-                serde_norway::from_str(&t).map_err(|e| SweepError::Io {
+                serde_norway::from_str(&t).map_err(|source| SweepError::Overlay {
                     path: f.clone(),
-                    message: format!("not valid YAML: {e}"),
+                    source,
                 })?
             }
             None => serde_norway::Value::Null,
@@ -156,9 +156,9 @@ impl Sweep {
             .into_iter()
             .flatten()
         {
-            let bytes = std::fs::read(f).map_err(|e| SweepError::Io {
+            let bytes = std::fs::read(f).map_err(|source| SweepError::Read {
                 path: f.clone(),
-                message: format!("cannot read: {e}"),
+                source,
             })?;
             fnv(&mut files_hash, &bytes);
         }

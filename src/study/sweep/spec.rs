@@ -210,14 +210,25 @@ pub(super) struct SweepFile {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SweepError {
-    /// A file cannot be read or written.
-    #[error("{path}: {message}")]
-    Io {
+    /// A file (the sweep file, the overlay, the robot's files) cannot be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Read {
         /// File.
         path: PathBuf,
-        /// What failed.
-        message: String,
+        /// The operating-system error.
+        source: std::io::Error,
     },
+    /// The scenario's flexibility overlay is not valid YAML.
+    #[error("{}: not valid YAML: {source}", path.display())]
+    Overlay {
+        /// File.
+        path: PathBuf,
+        /// The parser's error (with its line).
+        source: serde_norway::Error,
+    },
+    /// A file of the sweep's outputs cannot be created or written.
+    #[error("{0}")]
+    Output(#[from] crate::output::OutputError),
     /// Malformed YAML or an unknown key (with its line).
     #[error("{path}:{line}:{column}: error: {message}")]
     Parse {
@@ -258,7 +269,92 @@ pub enum SweepError {
     },
     /// A bad `--shard` or an inconsistent set of shard files.
     #[error("{0}")]
-    Shard(String),
+    Shard(#[from] ShardError),
+}
+
+/// A shard that cannot run, or shard files that cannot be merged.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ShardError {
+    /// Not `I/N` with 0 ≤ I < N.
+    #[error("--shard {shard}/{shards}: expected I/N with 0 ≤ I < N")]
+    Range {
+        /// Index given.
+        shard: usize,
+        /// Count given.
+        shards: usize,
+    },
+    /// The text of `--shard` is not `I/N`.
+    #[error("{0}")]
+    Syntax(ShardSyntax),
+    /// No shard files in the directory.
+    #[error("{}: no sweep.shard-I-of-N.csv files to merge", dir.display())]
+    NoFiles {
+        /// The sweep's directory.
+        dir: PathBuf,
+    },
+    /// Shard files of different shard counts.
+    #[error("{}: shard files of different shard counts {counts:?}; remove the stale ones", dir.display())]
+    MixedCounts {
+        /// The sweep's directory.
+        dir: PathBuf,
+        /// The counts found.
+        counts: Vec<usize>,
+    },
+    /// Shard files missing.
+    #[error("{}: shards {missing:?} of {count} are missing", dir.display())]
+    Missing {
+        /// The sweep's directory.
+        dir: PathBuf,
+        /// The missing shard indices.
+        missing: Vec<usize>,
+        /// The shard count.
+        count: usize,
+    },
+    /// A shard file's header differs from the others'.
+    #[error("{}: header differs from the other shards' (a different sweep?)", path.display())]
+    Header {
+        /// The shard file.
+        path: PathBuf,
+    },
+    /// A row without a run index.
+    #[error("{}:{line}: no run index", path.display())]
+    NoRunIndex {
+        /// The shard file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+    },
+    /// The shard files do not hold every run exactly once.
+    #[error("{}: the shard files hold {rows} rows for {runs} runs (missing runs: {missing:?}); run the missing shards first", dir.display())]
+    Incomplete {
+        /// The sweep's directory.
+        dir: PathBuf,
+        /// Rows found.
+        rows: usize,
+        /// Runs of the sweep.
+        runs: usize,
+        /// Runs without a row.
+        missing: Vec<usize>,
+    },
+}
+
+/// What is wrong with the text of `--shard I/N`.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ShardSyntax {
+    /// No `/`.
+    #[error("expected I/N (e.g. 0/4), got \"{0}\"")]
+    NotAFraction(String),
+    /// The index is not a number.
+    #[error("\"{0}\" is not a shard index")]
+    Index(String),
+    /// The count is not a number.
+    #[error("\"{0}\" is not a shard count")]
+    Count(String),
+    /// Out of range.
+    #[error("shard {0}/{1}: expected 0 ≤ I < N")]
+    Range(usize, usize),
 }
 
 /// Where a parameter goes.
