@@ -247,25 +247,22 @@ fn sagging_flexible_beam_hits_the_block_its_rigid_twin_clears() {
 
     // Rigid: the beam never moves; the block stays δ below its underside (box–box, exact).
     let rigid = r.rigid.as_ref().unwrap();
-    let rc = &rigid.extra["collisions"];
-    assert!(rc["first_contact"].is_null());
-    let rd = rc["pairs"][0]["min_distance"].as_f64().unwrap();
+    let rc = rigid.extra.collisions.as_ref().unwrap();
+    assert!(rc.first_contact.is_none());
+    let rd = rc.pairs[0].min_distance.unwrap();
     assert!((rd - DELTA).abs() < 1e-9, "rigid clearance {rd}");
 
     // Flexible: first contact when the tip has sagged by δ; single-mode estimate T/4.
-    let c = &r.summary.extra["collisions"];
-    assert_eq!(c["samples"].as_u64().unwrap(), 151);
-    let first = c["first_contact"]["t"].as_f64().unwrap();
+    let c = r.summary.extra.collisions.as_ref().unwrap();
+    assert_eq!(c.samples, 151);
+    let first = c.first_contact.as_ref().unwrap().t;
     let omega1 = 1.875_104_07_f64.powi(2) * 50.0_f64.sqrt();
     let quarter = std::f64::consts::FRAC_PI_2 / omega1;
     assert!(
         (first - quarter).abs() < 0.003,
         "first contact {first} vs T/4 {quarter}"
     );
-    assert_eq!(
-        c["contact_rows"].as_u64().unwrap() as usize,
-        flex_rows.len()
-    );
+    assert_eq!(c.contact_rows, flex_rows.len());
     // Deepest penetration = largest tip sag − δ (tip sag from the states, independent of the
     // collision code), and the largest sag is ≈ 2δ.
     let max_tip = r.summary.max_tip[0].max_abs_z;
@@ -282,7 +279,7 @@ fn sagging_flexible_beam_hits_the_block_its_rigid_twin_clears() {
         "{deepest} vs {}",
         max_tip - DELTA
     );
-    let md = c["min_distance"].as_f64().unwrap();
+    let md = c.min_distance.unwrap();
     assert!((md + deepest).abs() < 1e-12);
     // Rows: the beam and the block, witness points at the beam's tip region on the block top.
     for row in &flex_rows {
@@ -356,12 +353,12 @@ fn ur5_sags_onto_the_table_through_its_flexible_joints_and_tubes() {
     assert!(rigid.stop.is_completed());
     assert!(csv_rows(&r.dir.join("rigid/collisions.csv")).is_empty());
     // The rigid arm does not move: the table stays 1 mm under the forearm (env.yaml).
-    let pairs = rigid.extra["collisions"]["pairs"].as_array().unwrap();
+    let pairs = &rigid.extra.collisions.as_ref().unwrap().pairs;
     let table = pairs
         .iter()
-        .find(|p| p["a"] == "forearm_link" && p["b"] == "table")
+        .find(|p| &*p.a == "forearm_link" && &*p.b == "table")
         .unwrap();
-    let d = table["min_distance"].as_f64().unwrap();
+    let d = table.min_distance.unwrap();
     assert!((d - 0.001).abs() < 1e-5, "{d}");
 }
 

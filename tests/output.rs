@@ -445,10 +445,7 @@ fn summary_round_trips_through_json() {
         message: None,
     };
     s.energy_drift = EnergyDrift::of_series([100.0, 100.001, 99.998]);
-    s.extra.insert(
-        "tracking".into(),
-        serde_json::json!({ "rms_error": [0.01, 0.02] }),
-    );
+    s.extra.thresholds_exceeded = Some(vec!["rms_error.joint2: 0.02 > threshold 0.01".into()]);
     let dir = scratch("summary");
     let path = dir.join("summary.json");
     s.write(&path).unwrap();

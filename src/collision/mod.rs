@@ -111,7 +111,7 @@ impl Default for CollisionOptions {
 }
 
 /// Whether a pair is link–link or link–obstacle.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum PairKind {
     /// Two links of the robot.
@@ -123,6 +123,10 @@ pub enum PairKind {
 
 fn ser_name<S: Serializer>(n: &Arc<str>, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_str(n)
+}
+
+fn de_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Arc<str>, D::Error> {
+    <String as serde::Deserialize>::deserialize(d).map(Arc::from)
 }
 
 /// The proximity of one checked pair at the last configuration.

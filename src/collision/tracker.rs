@@ -3,18 +3,18 @@
 
 use std::sync::Arc;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use super::{ser_name, CollisionReport, PairKind};
+use super::{de_name, ser_name, CollisionReport, PairKind};
 
 /// Summary of one pair over a run.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PairSummary {
     /// First link.
-    #[serde(serialize_with = "ser_name")]
+    #[serde(serialize_with = "ser_name", deserialize_with = "de_name")]
     pub a: Arc<str>,
     /// Second link or obstacle.
-    #[serde(serialize_with = "ser_name")]
+    #[serde(serialize_with = "ser_name", deserialize_with = "de_name")]
     pub b: Arc<str>,
     /// Link–link or link–obstacle.
     pub kind: PairKind,
@@ -25,6 +25,42 @@ pub struct PairSummary {
     pub min_distance_time: Option<f64>,
     /// Time of the first recorded contact (distance ≤ 0) \[s\].
     pub first_contact_time: Option<f64>,
+}
+
+/// The first contact of a run: when, and which pair.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FirstContact {
+    /// Time \[s\].
+    pub t: f64,
+    /// First link.
+    pub link_a: String,
+    /// Second link or obstacle.
+    pub link_b: String,
+}
+
+/// What a run's collision checks found (`extra.collisions` in `summary.json`; fields in the
+/// docs of `study::collisions`). Fields in alphabetical order, as the file has them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CollisionSummary {
+    /// When the checks ran (`output_samples`).
+    pub checked_at: String,
+    /// Contact rows written to `collisions.csv`.
+    pub contact_rows: usize,
+    /// Whether every pair's distance was computed however far.
+    pub exact_distances: bool,
+    /// The first contact, if any.
+    pub first_contact: Option<FirstContact>,
+    /// Distances were reported below this \[m\].
+    pub margin: f64,
+    /// Smallest distance over all pairs and samples \[m\] (`None`: no pair came within the
+    /// margin).
+    pub min_distance: Option<f64>,
+    /// Every checked pair.
+    pub pairs: Vec<PairSummary>,
+    /// Samples checked.
+    pub samples: usize,
+    /// Warnings of building the geometry (meshes replaced, shapes skipped).
+    pub warnings: Vec<String>,
 }
 
 /// Accumulates [`CollisionReport`]s; `record` does not allocate.

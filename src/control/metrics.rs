@@ -14,7 +14,7 @@
 use std::collections::BTreeMap;
 
 use nalgebra::DVector;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::allocation::QpStatus;
 use super::reference::RefSample;
@@ -23,7 +23,7 @@ use crate::kane;
 use crate::model::Model;
 
 /// Results of a tracking run.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrackingMetrics {
     /// Joint names (order of the per-joint vectors).
     pub joints: Vec<String>,

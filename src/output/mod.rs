@@ -61,7 +61,8 @@
 //!   [-] (null when E(0) = 0); null otherwise.
 //! - `max_tip` — per flexible link: `link`, `max_norm` = max over the samples of
 //!   √(y² + z²) \[m\], `max_abs_y`, `max_abs_z` \[m\], `t_max_norm` \[s\] (sample time of `max_norm`).
-//! - `extra` — metrics of later features (collision clearances, tracking errors), object;
+//! - `extra` ([`summary::Extra`]) — the results of the optional blocks: `collisions` (a
+//!   `collision:` block), `tracking` and `thresholds_exceeded` (`track`), each present when run;
 //!   omitted when empty.
 //!
 //! ## Plots ([`plot::plot_states`]), each as `.png` and `.svg`

@@ -11,6 +11,8 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 use super::OutputError;
+use crate::collision::tracker::CollisionSummary;
+use crate::control::TrackingMetrics;
 use crate::model::{CoordKind, Model};
 
 /// The run summary. Build it with [`Summary::new`], fill in what the run produced, then
@@ -36,9 +38,31 @@ pub struct Summary {
     pub energy_drift: Option<EnergyDrift>,
     /// Largest tip deflection per flexible link (tree order) over the output samples.
     pub max_tip: Vec<TipMax>,
-    /// Metrics of later features (collision clearances, tracking errors), by name.
-    #[serde(default, skip_serializing_if = "Map::is_empty")]
-    pub extra: Map<String, Value>,
+    /// Results of the optional blocks (collision clearances, tracking metrics).
+    #[serde(default, skip_serializing_if = "Extra::is_empty")]
+    pub extra: Extra,
+}
+
+/// Results of a run's optional blocks (`extra` in `summary.json`): each present when the run
+/// had the block.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Extra {
+    /// The `collision:` block's clearances and contacts (`simulate`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collisions: Option<CollisionSummary>,
+    /// The thresholds exceeded, one message each (`track`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thresholds_exceeded: Option<Vec<String>>,
+    /// The tracking metrics (`track`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking: Option<TrackingMetrics>,
+}
+
+impl Extra {
+    /// No block's results.
+    pub fn is_empty(&self) -> bool {
+        self.collisions.is_none() && self.thresholds_exceeded.is_none() && self.tracking.is_none()
+    }
 }
 
 impl Summary {
@@ -55,7 +79,7 @@ impl Summary {
             stop: StopReason::Completed,
             energy_drift: None,
             max_tip: Vec::new(),
-            extra: Map::new(),
+            extra: Extra::default(),
         }
     }
 

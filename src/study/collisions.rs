@@ -43,11 +43,11 @@ use std::path::{Path, PathBuf};
 
 use flexkane_integrators::Flow;
 use nalgebra::{DVector, Isometry3};
-use serde_json::Value;
 
 use super::error::JobError;
 #[cfg(feature = "collision")]
 use crate::collision::tracker::ClearanceTracker;
+use crate::collision::tracker::{CollisionSummary, FirstContact};
 #[cfg(feature = "collision")]
 use crate::collision::CollisionWorld;
 use crate::io::resolve_mesh_path;
@@ -210,27 +210,29 @@ impl<'m> CollisionMonitor<'m> {
     }
 
     /// Flush the CSV and return the summary entry (`extra.collisions`, see the module docs).
-    pub fn finish(mut self) -> Result<Value, JobError> {
+    pub fn finish(mut self) -> Result<CollisionSummary, JobError> {
         self.out.flush().map_err(|source| OutputError::Io {
             path: self.path.clone(),
             source,
         })?;
         let t = &self.tracker;
-        let first = t.first_contact.map(
-            |(k, time)| serde_json::json!({ "t": time, "link_a": &*t.pairs[k].a, "link_b": &*t.pairs[k].b }),
-        );
+        let first_contact = t.first_contact.map(|(k, time)| FirstContact {
+            t: time,
+            link_a: t.pairs[k].a.to_string(),
+            link_b: t.pairs[k].b.to_string(),
+        });
         let options = self.world.options();
-        Ok(serde_json::json!({
-            "checked_at": "output_samples",
-            "samples": t.samples,
-            "margin": options.margin,
-            "exact_distances": options.exact_distances,
-            "contact_rows": self.rows,
-            "first_contact": first,
-            "min_distance": t.closest().and_then(|p| p.min_distance),
-            "pairs": serde_json::to_value(&t.pairs).unwrap_or(Value::Null),
-            "warnings": self.world.warnings(),
-        }))
+        Ok(CollisionSummary {
+            checked_at: "output_samples".into(),
+            contact_rows: self.rows,
+            exact_distances: options.exact_distances,
+            first_contact,
+            margin: options.margin,
+            min_distance: t.closest().and_then(|p| p.min_distance),
+            pairs: t.pairs.clone(),
+            samples: t.samples,
+            warnings: self.world.warnings().to_vec(),
+        })
     }
 }
 
@@ -279,7 +281,7 @@ impl<'m> CollisionMonitor<'m> {
     }
 
     /// Never called (no monitor exists).
-    pub fn finish(self) -> Result<Value, JobError> {
+    pub fn finish(self) -> Result<CollisionSummary, JobError> {
         match self {
             Self::_Never(never, _) => match never {},
         }

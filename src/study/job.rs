@@ -175,7 +175,7 @@ fn run_model(
         if let Some(reason) = m.stop_reason() {
             summary.stop = reason.clone();
         }
-        summary.extra.insert("collisions".into(), m.finish()?);
+        summary.extra.collisions = Some(m.finish()?);
     }
     summary.max_tip = max_tip;
     // Energy drift is meaningful only when energy is an invariant.

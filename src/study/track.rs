@@ -510,16 +510,8 @@ pub fn run_tracking(
         (Some(m), Some(th)) => thresholds_exceeded(m, th),
         _ => Vec::new(),
     };
-    if let Some(m) = &metrics {
-        summary.extra.insert(
-            "tracking".into(),
-            serde_json::to_value(m).unwrap_or_default(),
-        );
-    }
-    summary.extra.insert(
-        "thresholds_exceeded".into(),
-        serde_json::to_value(&exceeded).unwrap_or_default(),
-    );
+    summary.extra.tracking = metrics.clone();
+    summary.extra.thresholds_exceeded = Some(exceeded.clone());
     summary.write(dir.join(crate::output::SUMMARY_JSON))?;
     if s.output.plots && result.samples > 1 {
         super::plots::write(&model, &dir.join(crate::output::STATES_CSV), None, &dir)?;
