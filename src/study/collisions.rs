@@ -47,7 +47,9 @@ use nalgebra::{DVector, Isometry3};
 use super::error::JobError;
 #[cfg(feature = "collision")]
 use crate::collision::tracker::ClearanceTracker;
-use crate::collision::tracker::{CollisionSummary, FirstContact};
+use crate::collision::tracker::CollisionSummary;
+#[cfg(feature = "collision")]
+use crate::collision::tracker::FirstContact;
 #[cfg(feature = "collision")]
 use crate::collision::CollisionWorld;
 use crate::io::resolve_mesh_path;
