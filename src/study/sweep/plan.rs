@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use serde_json::{json, Map, Value};
 
 use super::spec::{
-    classify, line_of, overlaps, Parameter, SweepError, SweepFile, SweepMode, Target, RECORD_PREFIX,
+    classify, line_of, overlaps, Parameter, RunError, SweepError, SweepFile, SweepMode, Target,
+    RECORD_PREFIX,
 };
 use crate::io::{load_robot, LoadOptions};
 use crate::sim::scenario::Scenario;
@@ -203,12 +204,13 @@ impl Sweep {
     /// The scenario of run `index` (outputs in [`Sweep::run_dir`], plots as asked), the text of
     /// its overlay and its record.
     pub fn prepare(&self, index: usize, plots: bool) -> Result<PreparedRun, SweepError> {
-        let run = self.runs.get(index).ok_or_else(|| SweepError::Run {
-            index,
-            message: "no such run".into(),
-        })?;
-        let fail = |message: String| SweepError::Run { index, message };
-        let mut sj = serde_json::to_value(&self.scenario).map_err(|e| fail(e.to_string()))?;
+        let fail = |source: RunError| SweepError::Run { index, source };
+        let run = self
+            .runs
+            .get(index)
+            .ok_or_else(|| fail(RunError::NoSuchRun))?;
+        let mut sj =
+            serde_json::to_value(&self.scenario).map_err(|e| fail(RunError::Scenario(e)))?;
         let mut overlay = self.overlay.clone();
         let mut overlay_changed = false;
         let mut record = Map::new();
@@ -216,24 +218,31 @@ impl Sweep {
         for (p, v) in self.parameters.iter().zip(&run.values) {
             record.insert(format!("{RECORD_PREFIX}{}", p.path), v.clone());
             match &p.target {
-                Target::Scenario(keys) => set_json(&mut sj, keys, v.clone())
-                    .map_err(|m| fail(format!("{}: {m}", p.path)))?,
+                Target::Scenario(keys) => set_json(&mut sj, keys, v.clone()).map_err(|key| {
+                    fail(RunError::NotAMapping {
+                        parameter: p.path.clone(),
+                        key,
+                    })
+                })?,
                 Target::Overlay(keys) => {
-                    let yv =
-                        serde_norway::to_value(v).map_err(|e| fail(format!("{}: {e}", p.path)))?;
+                    let yv = serde_norway::to_value(v).map_err(|source| {
+                        fail(RunError::OverlayValue {
+                            parameter: p.path.clone(),
+                            source,
+                        })
+                    })?;
                     set_yaml(&mut overlay, keys, yv);
                     overlay_changed = true;
                 }
             }
         }
-        let mut scenario: Scenario = serde_json::from_value(sj)
-            .map_err(|e| fail(format!("scenario with this run's values: {e}")))?;
+        let mut scenario: Scenario =
+            serde_json::from_value(sj).map_err(|e| fail(RunError::Scenario(e)))?;
         let dir = self.run_dir(index);
         scenario.output.dir = dir.clone();
         scenario.output.plots = plots;
         let overlay_text = if overlay_changed {
-            let t = serde_norway::to_string(&overlay)
-                .map_err(|e| fail(format!("flexibility overlay: {e}")))?;
+            let t = serde_norway::to_string(&overlay).map_err(|e| fail(RunError::Overlay(e)))?;
             scenario.flexibility = Some(dir.join("flexibility.yaml"));
             Some(t)
         } else {
@@ -241,11 +250,11 @@ impl Sweep {
         };
         scenario
             .validate(&self.path)
-            .map_err(|e| fail(e.to_string()))?;
+            .map_err(|e| fail(RunError::Invalid(e)))?;
 
         // The hash: every input of the result, paths excluded (so a moved folder still matches).
         let mut h = self.files_hash;
-        let mut canon = serde_json::to_value(&scenario).map_err(|e| fail(e.to_string()))?;
+        let mut canon = serde_json::to_value(&scenario).map_err(|e| fail(RunError::Scenario(e)))?;
         if let Some(m) = canon.as_object_mut() {
             for k in ["robot", "flexibility", "package_paths"] {
                 m.remove(k);
@@ -334,23 +343,26 @@ pub(super) fn expand(params: &[Parameter], mode: SweepMode) -> Result<Vec<RunSpe
     }
 }
 
-/// Set `keys` in a JSON object tree (map keys may be new; the path was checked).
+/// Set `keys` in a JSON object tree (map keys may be new; the path was checked); `Err(key)`
+/// names the key whose value is not a mapping.
 pub(super) fn set_json(root: &mut Value, keys: &[String], v: Value) -> Result<(), String> {
     let mut cur = root;
+    let mut parent = String::from("(top level)");
     for k in &keys[..keys.len() - 1] {
         if cur.is_null() {
             *cur = Value::Object(Map::new());
         }
         cur = cur
             .as_object_mut()
-            .ok_or_else(|| format!("`{k}` is not a mapping"))?
+            .ok_or_else(|| parent.clone())?
             .entry(k.clone())
             .or_insert(Value::Null);
+        parent.clone_from(k);
     }
     if cur.is_null() {
         *cur = Value::Object(Map::new());
     }
-    let m = cur.as_object_mut().ok_or("not a mapping")?;
+    let m = cur.as_object_mut().ok_or(parent)?;
     m.insert(keys[keys.len() - 1].clone(), v);
     Ok(())
 }

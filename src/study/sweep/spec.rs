@@ -260,16 +260,50 @@ pub enum SweepError {
     #[error("{0}")]
     Load(#[from] LoadError),
     /// One run's scenario (after setting its parameters) is invalid.
-    #[error("run {index}: {message}")]
+    #[error("run {index}: {source}")]
     Run {
         /// Run index.
         index: usize,
         /// What is wrong.
-        message: String,
+        source: RunError,
     },
     /// A bad `--shard` or an inconsistent set of shard files.
     #[error("{0}")]
     Shard(#[from] ShardError),
+}
+
+/// Why one run of a sweep cannot be prepared.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunError {
+    /// The index is not one of the sweep's runs.
+    #[error("no such run")]
+    NoSuchRun,
+    /// A parameter path goes through a scenario value that is not a mapping.
+    #[error("{parameter}: `{key}` is not a mapping")]
+    NotAMapping {
+        /// The parameter path.
+        parameter: String,
+        /// The key whose value is not a mapping.
+        key: String,
+    },
+    /// A value that does not convert to YAML for the overlay.
+    #[error("{parameter}: {source}")]
+    OverlayValue {
+        /// The parameter path.
+        parameter: String,
+        /// The converter's error.
+        source: serde_norway::Error,
+    },
+    /// The scenario with this run's values does not (de)serialize.
+    #[error("scenario with this run's values: {0}")]
+    Scenario(serde_json::Error),
+    /// The overlay with this run's values does not serialize.
+    #[error("flexibility overlay: {0}")]
+    Overlay(serde_norway::Error),
+    /// The scenario with this run's values is not valid.
+    #[error("{0}")]
+    Invalid(ScenarioError),
 }
 
 /// A shard that cannot run, or shard files that cannot be merged.
