@@ -40,7 +40,7 @@ use super::plot::Table;
 use super::summary::Summary;
 use super::OutputError;
 use crate::collision::{load_mesh, CollisionEnv, ObstacleShape, TriangleMesh};
-use crate::io::{load_robot, resolve_mesh_path, LoadError, LoadOptions};
+use crate::io::{load_robot, resolve_mesh_path, LoadError, LoadOptions, LoadedRobot};
 use crate::model::{BeamModes, Model};
 
 /// Default file name of the replay in a run directory.
@@ -102,9 +102,64 @@ pub enum ReplayError {
     /// The robot recorded in the summary did not load.
     #[error("{0}")]
     Load(#[from] LoadError),
-    /// The run directory does not hold what a replay needs (names the file and what is wrong).
-    #[error("{0}")]
-    Input(String),
+    /// The robot file recorded in `summary.json` (`inputs.robot`) is not there.
+    #[error(
+        "{}: the robot {} recorded in inputs.robot is not found (relative paths resolve \
+         against inputs.working_dir, or the current directory when that is not recorded)",
+        summary.display(),
+        robot.display()
+    )]
+    RobotNotFound {
+        /// The run's `summary.json`.
+        summary: PathBuf,
+        /// The robot path it records, resolved as the replay looked for it.
+        robot: PathBuf,
+    },
+    /// `states.csv` has a header but no rows.
+    #[error("{}: no rows: nothing to replay", path.display())]
+    NoRows {
+        /// The states file.
+        path: PathBuf,
+    },
+    /// A table of the run lacks a column the replay reads (e.g. `t`).
+    #[error("{}: no column \"{column}\"", path.display())]
+    MissingColumn {
+        /// The table's file.
+        path: PathBuf,
+        /// The column looked for.
+        column: String,
+    },
+    /// A states table lacks the column of a coordinate of the robot (the robot or its
+    /// flexibility file changed after the run).
+    #[error(
+        "{}: no column \"{coordinate}\" for coordinate {coordinate} of the robot (was the robot \
+         or its flexibility file changed after the run?)",
+        path.display()
+    )]
+    MissingCoordinate {
+        /// The table's file.
+        path: PathBuf,
+        /// The coordinate's name (also the column looked for).
+        coordinate: String,
+    },
+    /// A CSV file of the run (`collisions.csv`, `tracking.csv`) could not be parsed.
+    #[error("{}: {source}", path.display())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// The parser's error (carries the line).
+        source: ::csv::Error,
+    },
+    /// A row of a CSV file of the run has a field that is not a number where one is needed.
+    #[error("{}:{line}: {problem}", path.display())]
+    BadRow {
+        /// The file.
+        path: PathBuf,
+        /// The row's line in the file (the header is line 1).
+        line: usize,
+        /// What is wrong, e.g. `t is not a number`.
+        problem: String,
+    },
     /// The recorded states do not fit the robot (a dynamics evaluation refused them).
     #[error("{0}")]
     Dynamics(#[from] crate::kane::DynamicsError),
@@ -133,225 +188,49 @@ pub fn build_replay(
 ) -> Result<(String, ReplayReport), ReplayError> {
     let mut warnings = Vec::new();
     let summary = Summary::read(run_dir.join(super::SUMMARY_JSON))?;
-    let inputs = &summary.inputs;
-    let robot_path = inputs.resolve(&inputs.robot);
-    if !robot_path.is_file() {
-        return Err(ReplayError::Input(format!(
-            "{}: the robot {} recorded in inputs.robot is not found (relative paths resolve \
-             against inputs.working_dir, or the current directory when that is not recorded)",
-            run_dir.join(super::SUMMARY_JSON).display(),
-            robot_path.display()
-        )));
-    }
-    // The scenario (when recorded and still there) gives package paths and the environment.
-    let scenario_path = inputs.scenario.as_deref().map(|p| inputs.resolve(p));
-    let scenario = match &scenario_path {
-        Some(p) if p.is_file() => match crate::sim::Scenario::from_file(p) {
-            Ok(s) => Some(s),
-            Err(e) => {
-                warnings.push(format!(
-                    "scenario {} not read ({e}): no obstacles shown",
-                    p.display()
-                ));
-                None
-            }
-        },
-        Some(p) => {
-            warnings.push(format!(
-                "scenario {} not found: no obstacles shown",
-                p.display()
-            ));
-            None
-        }
-        None => None,
-    };
-    let mut package_paths = opts.package_paths.clone();
-    if let Some(s) = &scenario {
-        package_paths.extend(s.package_paths.iter().cloned());
-    }
-    let flexibility = inputs
-        .overrides
-        .get("flexibility")
-        .and_then(Value::as_str)
-        .map(PathBuf::from)
-        .or_else(|| inputs.flexibility.clone())
-        .map(|p| inputs.resolve(&p));
-    let load = LoadOptions {
-        flexibility,
-        package_paths: package_paths.clone(),
-        require_meshes: false,
-    };
-    let robot = load_robot(&robot_path, &load)?;
-    let urdf_dir = robot.urdf_dir().to_path_buf();
-    let mut env_paths = package_paths.clone();
-    if let Some(env) = std::env::var_os("ROS_PACKAGE_PATH") {
-        env_paths.extend(std::env::split_paths(&env).filter(|p| !p.as_os_str().is_empty()));
-    }
-    let resolve = |uri: &str| resolve_mesh_path(uri, &urdf_dir, &env_paths);
+    let run = load_run_robot(run_dir, &summary, opts, &mut warnings)?;
+    let robot = &run.robot;
     let model = &robot.model;
 
-    let states_path = run_dir.join(super::STATES_CSV);
-    let states = Table::read(&states_path)?;
-    let rows = states.rows();
-    if rows == 0 {
-        return Err(ReplayError::Input(format!(
-            "{}: no rows: nothing to replay",
-            states_path.display()
-        )));
-    }
-    let times = column(&states, "t")?;
-    let max_frames = opts.max_frames.max(2);
-    let stride = rows.div_ceil(max_frames).max(1);
-    let mut picked: Vec<usize> = (0..rows).step_by(stride).collect();
-    if picked.last() != Some(&(rows - 1)) {
-        picked.push(rows - 1);
-    }
-    let frame_times: Vec<f64> = picked.iter().map(|&r| times[r]).collect();
+    let states = Table::read(run_dir.join(super::STATES_CSV))?;
+    let frames = pick_frames(&states, opts.max_frames)?;
+    let (geometry, drawn_links) = robot_geometry(robot, &run.package_paths, &mut warnings);
 
-    // Geometry, body by body.
     let stations = opts.stations.max(2);
-    let mut geometry = Vec::new();
-    let mut drawn_links = Vec::new();
-    for (bi, body) in model.bodies.iter().enumerate() {
-        let meshes = body_meshes(model, bi, &robot.urdf, &resolve, &mut warnings);
-        for m in meshes {
-            drawn_links.push(m.link.clone());
-            geometry.push(m);
-        }
-        let _ = body;
-    }
-    drawn_links.sort();
-    drawn_links.dedup();
-
-    // Flexible links.
-    let flex: Vec<(usize, &BeamModes)> = model
-        .bodies
-        .iter()
-        .enumerate()
-        .filter_map(|(i, b)| match (&b.modes, b.mode_coords) {
-            (Some(m), (_, n)) if n > 0 => Some((i, m)),
-            _ => None,
-        })
-        .collect();
-    let flex_json: Vec<Value> = flex
-        .iter()
-        .map(|(i, m)| {
-            let b = &model.bodies[*i];
-            let beam_rot = b.beam.as_ref().map(|x| x.rotation).unwrap_or_default();
-            json!({
-                "body": i,
-                "name": link_name(model, *i),
-                "origin": v3(&m.origin),
-                "axis": v3(&m.axis),
-                "length": m.length,
-                "stations": stations,
-                "beam_y": v3(&(beam_rot * Vector3::y())),
-                "beam_z": v3(&(beam_rot * Vector3::z())),
-            })
-        })
-        .collect();
-
-    // Per frame: body poses and beam sections.
-    let q_index = coordinate_columns(model, &states)?;
-    let mut poses = Vec::with_capacity(picked.len() * model.bodies.len() * 7);
-    let mut sections = Vec::with_capacity(picked.len() * flex.len() * stations * 6);
-    let mut data = crate::kane::Data::new(model);
-    let mut q = DVector::zeros(model.dof());
-    for &r in &picked {
-        for (k, col) in q_index.iter().enumerate() {
-            q[k] = col[r];
-        }
-        crate::kane::forward_kinematics(model, &mut data, &q)?;
-        push_poses(model, &data, &mut poses);
-        let qs = q.as_slice();
-        for (i, m) in &flex {
-            let (ms, mn) = model.bodies[*i].mode_coords;
-            let e = &qs[ms..ms + mn];
-            for s in 0..stations {
-                let x = m.length * s as f64 / (stations - 1) as f64;
-                let d = m.displacement(x, e);
-                let rv = m.rotation(x, e);
-                sections.extend([d.x, d.y, d.z, rv.x, rv.y, rv.z].map(|c| c as f32));
-            }
-        }
-    }
-
-    // Tip deflections (beam frame) for the plot.
-    let mut tips = Vec::new();
-    for (i, _) in &flex {
-        let name = link_name(model, *i);
-        let y = states.column(&format!("tip.{name}.y"));
-        let z = states.column(&format!("tip.{name}.z"));
-        let (y, z) = match (y, z) {
-            (Some(y), Some(z)) => (y, z),
-            _ => {
-                warnings.push(format!(
-                    "states.csv has no tip.{name}.y/z columns: no tip plot"
-                ));
-                continue;
-            }
-        };
-        let mut buf = Vec::with_capacity(picked.len() * 2);
-        for &r in &picked {
-            buf.push(y[r] as f32);
-            buf.push(z[r] as f32);
-        }
-        tips.push(json!({ "link": name, "yz": b64_f32(&buf) }));
-    }
-
-    // The rigid counterpart as a ghost.
-    let rigid_path = run_dir.join(super::RIGID_DIR).join(super::STATES_CSV);
-    let ghost = if rigid_path.is_file() {
-        let rigid = model.rigid_counterpart();
-        let table = Table::read(&rigid_path)?;
-        let rt = column(&table, "t")?;
-        let cols = coordinate_columns(&rigid, &table)?;
-        let mut rdata = crate::kane::Data::new(&rigid);
-        let mut rq = DVector::zeros(rigid.dof());
-        let mut gp = Vec::with_capacity(picked.len() * rigid.bodies.len() * 7);
-        let mut shown = 0usize;
-        for &t in &frame_times {
-            let Some(r) = nearest_row(rt, t) else { break };
-            for (k, col) in cols.iter().enumerate() {
-                rq[k] = col[r];
-            }
-            crate::kane::forward_kinematics(&rigid, &mut rdata, &rq)?;
-            push_poses(&rigid, &rdata, &mut gp);
-            shown += 1;
-        }
-        Some(json!({ "frames": shown, "poses": b64_f32(&gp) }))
-    } else {
-        None
-    };
-
-    // Contacts.
-    let collisions = read_collisions(&run_dir.join("collisions.csv"), &frame_times, &mut warnings)?;
-
+    let flex = flexible_links(model);
+    let flex_json = flexible_links_json(model, &flex, stations);
+    let (poses, sections) = frame_kinematics(model, &states, &frames.picked, &flex, stations)?;
+    let tips = tip_deflections(model, &states, &flex, &frames.picked, &mut warnings);
+    let ghost = rigid_ghost(model, run_dir, &frames.times)?;
+    let collisions = read_collisions(
+        &run_dir.join("collisions.csv"),
+        &frames.times,
+        &mut warnings,
+    )?;
     // The tracking reference's tool point.
     let reference = read_reference(
         model,
         &run_dir.join("tracking.csv"),
-        &frame_times,
+        &frames.times,
         &mut warnings,
     )?;
-
-    // Obstacles.
-    let obstacles = scenario
+    let obstacles = run
+        .scenario
         .as_ref()
-        .map(|s| obstacles(s, robot_scale(model), &package_paths, &mut warnings))
+        .map(|s| obstacles(s, robot_scale(model), &run.package_paths, &mut warnings))
         .unwrap_or_default();
 
     let scene = json!({
         "format": 1,
         "robot": model.name,
         "run": run_dir.display().to_string(),
-        "integrator": inputs.integrator.name,
+        "integrator": summary.inputs.integrator.name,
         "final_time": summary.final_time,
         "stop": summary.stop.to_string(),
-        "rows": rows,
-        "stride": stride,
-        "frames": picked.len(),
-        "times": b64_f64(&frame_times),
+        "rows": frames.rows,
+        "stride": frames.stride,
+        "frames": frames.picked.len(),
+        "times": b64_f64(&frames.times),
         "bodies": model.bodies.iter().enumerate().map(|(i, b)| json!({
             "name": b.name,
             "links": b.links.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(),
@@ -377,12 +256,294 @@ pub fn build_replay(
         ReplayReport {
             path: run_dir.join(REPLAY_HTML),
             bytes,
-            rows,
-            frames: picked.len(),
-            stride,
+            rows: frames.rows,
+            frames: frames.picked.len(),
+            stride: frames.stride,
             warnings,
         },
     ))
+}
+
+/// The robot of a run, loaded again as the run recorded it, with the scenario when it can still
+/// be read.
+struct RunRobot {
+    robot: LoadedRobot,
+    /// The run's scenario (package paths, obstacles), `None` when not recorded or not readable.
+    scenario: Option<crate::sim::Scenario>,
+    /// Directories searched for `package://` URIs: the options' first, then the scenario's.
+    package_paths: Vec<PathBuf>,
+}
+
+/// Load the robot recorded in `summary` (`inputs.robot`, with the flexibility file of
+/// `inputs.overrides.flexibility` or `inputs.flexibility`), and the scenario when it is still
+/// there (a scenario that is missing or does not read is a warning: no obstacles shown).
+fn load_run_robot(
+    run_dir: &Path,
+    summary: &Summary,
+    opts: &ReplayOptions,
+    warnings: &mut Vec<String>,
+) -> Result<RunRobot, ReplayError> {
+    let inputs = &summary.inputs;
+    let robot_path = inputs.resolve(&inputs.robot);
+    if !robot_path.is_file() {
+        return Err(ReplayError::RobotNotFound {
+            summary: run_dir.join(super::SUMMARY_JSON),
+            robot: robot_path,
+        });
+    }
+    // The scenario (when recorded and still there) gives package paths and the environment.
+    let scenario = read_run_scenario(inputs, warnings);
+    let mut package_paths = opts.package_paths.clone();
+    if let Some(s) = &scenario {
+        package_paths.extend(s.package_paths.iter().cloned());
+    }
+    let flexibility = inputs
+        .overrides
+        .get("flexibility")
+        .and_then(Value::as_str)
+        .map(PathBuf::from)
+        .or_else(|| inputs.flexibility.clone())
+        .map(|p| inputs.resolve(&p));
+    let load = LoadOptions {
+        flexibility,
+        package_paths: package_paths.clone(),
+        require_meshes: false,
+    };
+    let robot = load_robot(&robot_path, &load)?;
+    Ok(RunRobot {
+        robot,
+        scenario,
+        package_paths,
+    })
+}
+
+/// The scenario recorded in `inputs.scenario`, or `None` (with a warning when it is recorded but
+/// missing or unreadable).
+fn read_run_scenario(
+    inputs: &super::summary::Inputs,
+    warnings: &mut Vec<String>,
+) -> Option<crate::sim::Scenario> {
+    let scenario_path = inputs.scenario.as_deref().map(|p| inputs.resolve(p));
+    match &scenario_path {
+        Some(p) if p.is_file() => match crate::sim::Scenario::from_file(p) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                warnings.push(format!(
+                    "scenario {} not read ({e}): no obstacles shown",
+                    p.display()
+                ));
+                None
+            }
+        },
+        Some(p) => {
+            warnings.push(format!(
+                "scenario {} not found: no obstacles shown",
+                p.display()
+            ));
+            None
+        }
+        None => None,
+    }
+}
+
+/// The rows of `states.csv` shown as frames.
+struct Frames {
+    /// Rows of the table.
+    rows: usize,
+    /// Decimation stride (1: every row).
+    stride: usize,
+    /// The rows shown: every `stride`-th, and always the last.
+    picked: Vec<usize>,
+    /// Their times \[s\].
+    times: Vec<f64>,
+}
+
+/// Choose the displayed rows of `states`: at most about `max_frames` (at least 2) with a
+/// constant stride, the last row always included.
+fn pick_frames(states: &Table, max_frames: usize) -> Result<Frames, ReplayError> {
+    let rows = states.rows();
+    if rows == 0 {
+        return Err(ReplayError::NoRows {
+            path: states.path().to_path_buf(),
+        });
+    }
+    let times = column(states, "t")?;
+    let max_frames = max_frames.max(2);
+    let stride = rows.div_ceil(max_frames).max(1);
+    let mut picked: Vec<usize> = (0..rows).step_by(stride).collect();
+    if picked.last() != Some(&(rows - 1)) {
+        picked.push(rows - 1);
+    }
+    let times = picked.iter().map(|&r| times[r]).collect();
+    Ok(Frames {
+        rows,
+        stride,
+        picked,
+        times,
+    })
+}
+
+/// The drawables of every body (body frame; meshes found through `package_paths`, then
+/// `ROS_PACKAGE_PATH`), and the sorted names of the URDF links they draw.
+fn robot_geometry(
+    robot: &LoadedRobot,
+    package_paths: &[PathBuf],
+    warnings: &mut Vec<String>,
+) -> (Vec<GeometryOut>, Vec<String>) {
+    let model = &robot.model;
+    let urdf_dir = robot.urdf_dir().to_path_buf();
+    let mut env_paths = package_paths.to_vec();
+    if let Some(env) = std::env::var_os("ROS_PACKAGE_PATH") {
+        env_paths.extend(std::env::split_paths(&env).filter(|p| !p.as_os_str().is_empty()));
+    }
+    let resolve = |uri: &str| resolve_mesh_path(uri, &urdf_dir, &env_paths);
+    let mut geometry = Vec::new();
+    let mut drawn_links = Vec::new();
+    for bi in 0..model.bodies.len() {
+        for m in body_meshes(model, bi, &robot.urdf, &resolve, warnings) {
+            drawn_links.push(m.link.clone());
+            geometry.push(m);
+        }
+    }
+    drawn_links.sort();
+    drawn_links.dedup();
+    (geometry, drawn_links)
+}
+
+/// The flexible bodies of `model` (with at least one modal coordinate) and their modes.
+fn flexible_links(model: &Model) -> Vec<(usize, &BeamModes)> {
+    model
+        .bodies
+        .iter()
+        .enumerate()
+        .filter_map(|(i, b)| match (&b.modes, b.mode_coords) {
+            (Some(m), (_, n)) if n > 0 => Some((i, m)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The page's description of each flexible link: body, link name, neutral axis (origin \[m\],
+/// unit axis, length \[m\], body frame), station count and the beam's bending directions `y`,
+/// `z` (body frame).
+fn flexible_links_json(model: &Model, flex: &[(usize, &BeamModes)], stations: usize) -> Vec<Value> {
+    flex.iter()
+        .map(|(i, m)| {
+            let b = &model.bodies[*i];
+            let beam_rot = b.beam.as_ref().map(|x| x.rotation).unwrap_or_default();
+            json!({
+                "body": i,
+                "name": link_name(model, *i),
+                "origin": v3(&m.origin),
+                "axis": v3(&m.axis),
+                "length": m.length,
+                "stations": stations,
+                "beam_y": v3(&(beam_rot * Vector3::y())),
+                "beam_z": v3(&(beam_rot * Vector3::z())),
+            })
+        })
+        .collect()
+}
+
+/// Per displayed frame: the world pose of every body (7 values: position \[m\], quaternion
+/// x, y, z, w) and, for every flexible link at its `stations` equally spaced stations, the elastic
+/// displacement \[m\] and section rotation vector \[rad\] (body frame), as `f32`.
+fn frame_kinematics(
+    model: &Model,
+    states: &Table,
+    picked: &[usize],
+    flex: &[(usize, &BeamModes)],
+    stations: usize,
+) -> Result<(Vec<f32>, Vec<f32>), ReplayError> {
+    let q_index = coordinate_columns(model, states)?;
+    let mut poses = Vec::with_capacity(picked.len() * model.bodies.len() * 7);
+    let mut sections = Vec::with_capacity(picked.len() * flex.len() * stations * 6);
+    let mut data = crate::kane::Data::new(model);
+    let mut q = DVector::zeros(model.dof());
+    for &r in picked {
+        for (k, col) in q_index.iter().enumerate() {
+            q[k] = col[r];
+        }
+        crate::kane::forward_kinematics(model, &mut data, &q)?;
+        push_poses(model, &data, &mut poses);
+        let qs = q.as_slice();
+        for (i, m) in flex {
+            let (ms, mn) = model.bodies[*i].mode_coords;
+            let e = &qs[ms..ms + mn];
+            for s in 0..stations {
+                let x = m.length * s as f64 / (stations - 1) as f64;
+                let d = m.displacement(x, e);
+                let rv = m.rotation(x, e);
+                sections.extend([d.x, d.y, d.z, rv.x, rv.y, rv.z].map(|c| c as f32));
+            }
+        }
+    }
+    Ok((poses, sections))
+}
+
+/// The tip deflections \[m\] (beam frame `y`, `z`, columns `tip.LINK.y/z` of `states.csv`) of
+/// every flexible link per displayed frame, for the plot; a link without those columns is a
+/// warning.
+fn tip_deflections(
+    model: &Model,
+    states: &Table,
+    flex: &[(usize, &BeamModes)],
+    picked: &[usize],
+    warnings: &mut Vec<String>,
+) -> Vec<Value> {
+    let mut tips = Vec::new();
+    for (i, _) in flex {
+        let name = link_name(model, *i);
+        let y = states.column(&format!("tip.{name}.y"));
+        let z = states.column(&format!("tip.{name}.z"));
+        let (y, z) = match (y, z) {
+            (Some(y), Some(z)) => (y, z),
+            _ => {
+                warnings.push(format!(
+                    "states.csv has no tip.{name}.y/z columns: no tip plot"
+                ));
+                continue;
+            }
+        };
+        let mut buf = Vec::with_capacity(picked.len() * 2);
+        for &r in picked {
+            buf.push(y[r] as f32);
+            buf.push(z[r] as f32);
+        }
+        tips.push(json!({ "link": name, "yz": b64_f32(&buf) }));
+    }
+    tips
+}
+
+/// The rigid counterpart as a ghost, when the run has `rigid/states.csv`: its body poses (as in
+/// [`frame_kinematics`]) at the row nearest to each frame time, up to where the rigid run ends.
+fn rigid_ghost(
+    model: &Model,
+    run_dir: &Path,
+    frame_times: &[f64],
+) -> Result<Option<Value>, ReplayError> {
+    let rigid_path = run_dir.join(super::RIGID_DIR).join(super::STATES_CSV);
+    if !rigid_path.is_file() {
+        return Ok(None);
+    }
+    let rigid = model.rigid_counterpart();
+    let table = Table::read(&rigid_path)?;
+    let rt = column(&table, "t")?;
+    let cols = coordinate_columns(&rigid, &table)?;
+    let mut rdata = crate::kane::Data::new(&rigid);
+    let mut rq = DVector::zeros(rigid.dof());
+    let mut gp = Vec::with_capacity(frame_times.len() * rigid.bodies.len() * 7);
+    let mut shown = 0usize;
+    for &t in frame_times {
+        let Some(r) = nearest_row(rt, t) else { break };
+        for (k, col) in cols.iter().enumerate() {
+            rq[k] = col[r];
+        }
+        crate::kane::forward_kinematics(&rigid, &mut rdata, &rq)?;
+        push_poses(&rigid, &rdata, &mut gp);
+        shown += 1;
+    }
+    Ok(Some(json!({ "frames": shown, "poses": b64_f32(&gp) })))
 }
 
 /// The page: the template with its script, style and the scene data inlined, under a
@@ -440,8 +601,10 @@ pub fn escape_json_for_html(json: &str) -> String {
 }
 
 fn column<'a>(t: &'a Table, name: &str) -> Result<&'a [f64], ReplayError> {
-    t.column(name)
-        .ok_or_else(|| ReplayError::Input(format!("{}: no column \"{name}\"", t.path().display())))
+    t.column(name).ok_or_else(|| ReplayError::MissingColumn {
+        path: t.path().to_path_buf(),
+        column: name.to_string(),
+    })
 }
 
 /// The column of every coordinate of `model`, in coordinate order.
@@ -451,15 +614,29 @@ fn coordinate_columns<'a>(model: &Model, t: &'a Table) -> Result<Vec<&'a [f64]>,
         .names
         .iter()
         .map(|n| {
-            t.column(n).ok_or_else(|| {
-                ReplayError::Input(format!(
-                    "{}: no column \"{n}\" for coordinate {n} of the robot (was the robot or its \
-                     flexibility file changed after the run?)",
-                    t.path().display()
-                ))
+            t.column(n).ok_or_else(|| ReplayError::MissingCoordinate {
+                path: t.path().to_path_buf(),
+                coordinate: n.clone(),
             })
         })
         .collect()
+}
+
+/// [`ReplayError::Csv`] for `path`.
+fn csv_error(path: &Path, source: ::csv::Error) -> ReplayError {
+    ReplayError::Csv {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// [`ReplayError::BadRow`] for record `record` (0-based, after the header) of `path`.
+fn bad_row(path: &Path, record: usize, problem: String) -> ReplayError {
+    ReplayError::BadRow {
+        path: path.to_path_buf(),
+        line: record + 2,
+        problem,
+    }
 }
 
 /// The row of `times` nearest to `t`, or `None` when `t` is past the last row by more than half
@@ -666,33 +843,40 @@ fn body_meshes(
         }
     }
     if out.is_empty() {
-        let (a, c) = body_segment(model, bi);
-        let len = (c - a).norm();
-        let r = 0.012 * robot_scale(model);
-        let mesh = if len > 1e-9 {
-            let dir = (c - a) / len;
-            let rot = UnitQuaternion::rotation_between(&Vector3::z(), &dir).unwrap_or_else(|| {
-                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
-            });
-            let pose = Isometry3::from_parts(Translation3::from((a + c) * 0.5), rot);
-            let rings = if flexible { 48 } else { 2 };
-            let mut m = capsule(r, len * 0.5, rings);
-            for v in &mut m.vertices {
-                *v = pose.transform_point(&(*v).into()).coords;
-            }
-            m
-        } else {
-            sphere(r * 1.5, 12, 16)
-        };
-        out.push(GeometryOut {
-            body: bi,
-            link: link_name(model, bi),
-            what: "capsule",
-            color: default_color,
-            mesh,
-        });
+        out.push(default_capsule(model, bi, flexible, default_color));
     }
     out
+}
+
+/// The drawable of body `bi` when it has no geometry: a capsule along its segment
+/// ([`body_segment`], body frame; finely ringed when `flexible`, so it bends smoothly), or a
+/// sphere when the segment is empty; radius from the robot's size \[m\].
+fn default_capsule(model: &Model, bi: usize, flexible: bool, color: [f64; 4]) -> GeometryOut {
+    let (a, c) = body_segment(model, bi);
+    let len = (c - a).norm();
+    let r = 0.012 * robot_scale(model);
+    let mesh = if len > 1e-9 {
+        let dir = (c - a) / len;
+        let rot = UnitQuaternion::rotation_between(&Vector3::z(), &dir).unwrap_or_else(|| {
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+        });
+        let pose = Isometry3::from_parts(Translation3::from((a + c) * 0.5), rot);
+        let rings = if flexible { 48 } else { 2 };
+        let mut m = capsule(r, len * 0.5, rings);
+        for v in &mut m.vertices {
+            *v = pose.transform_point(&(*v).into()).coords;
+        }
+        m
+    } else {
+        sphere(r * 1.5, 12, 16)
+    };
+    GeometryOut {
+        body: bi,
+        link: link_name(model, bi),
+        what: "capsule",
+        color,
+        mesh,
+    }
 }
 
 fn material_color(m: Option<&urdf_rs::Material>, urdf: &urdf_rs::Robot) -> Option<[f64; 4]> {
@@ -961,7 +1145,7 @@ fn read_collisions(
     };
     let header: Vec<String> = rdr
         .headers()
-        .map_err(|e| ReplayError::Input(format!("{}: {e}", path.display())))?
+        .map_err(|source| csv_error(path, source))?
         .iter()
         .map(str::to_string)
         .collect();
@@ -977,14 +1161,10 @@ fn read_collisions(
     };
     let mut out = Vec::new();
     for (i, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(|e| ReplayError::Input(format!("{}: {e}", path.display())))?;
+        let rec = rec.map_err(|source| csv_error(path, source))?;
         let num = |c: usize| rec.get(c).and_then(|s| s.parse::<f64>().ok());
         let (Some(t), Some(depth)) = (num(ct), num(cd)) else {
-            return Err(ReplayError::Input(format!(
-                "{}:{}: t and depth must be numbers",
-                path.display(),
-                i + 2
-            )));
+            return Err(bad_row(path, i, "t and depth must be numbers".to_string()));
         };
         let Some(frame) = nearest_row(frame_times, t) else {
             continue;
@@ -1032,7 +1212,7 @@ fn read_reference(
     };
     let header: Vec<String> = rdr
         .headers()
-        .map_err(|e| ReplayError::Input(format!("{}: {e}", path.display())))?
+        .map_err(|source| csv_error(path, source))?
         .iter()
         .map(str::to_string)
         .collect();
@@ -1056,21 +1236,13 @@ fn read_reference(
     let mut times = Vec::new();
     let mut qs = Vec::new();
     for (i, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(|e| ReplayError::Input(format!("{}: {e}", path.display())))?;
+        let rec = rec.map_err(|source| csv_error(path, source))?;
         let num = |c: usize| rec.get(c).and_then(|s| s.parse::<f64>().ok());
-        let t = num(ct).ok_or_else(|| {
-            ReplayError::Input(format!("{}:{}: t is not a number", path.display(), i + 2))
-        })?;
+        let t = num(ct).ok_or_else(|| bad_row(path, i, "t is not a number".to_string()))?;
         let mut q = DVector::zeros(rigid.dof());
         for &(k, c) in &cols {
-            q[k] = num(c).ok_or_else(|| {
-                ReplayError::Input(format!(
-                    "{}:{}: column {} is not a number",
-                    path.display(),
-                    i + 2,
-                    header[c]
-                ))
-            })?;
+            q[k] = num(c)
+                .ok_or_else(|| bad_row(path, i, format!("column {} is not a number", header[c])))?;
         }
         times.push(t);
         qs.push(q);
