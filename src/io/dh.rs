@@ -24,7 +24,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 
-use crate::model::{JointKind, Model};
+use crate::model::{Joint, JointKind, Model};
 
 /// One row of a DH table. Units: \[m\] and \[rad\].
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -152,10 +152,21 @@ fn perpendicular(z: &Vector3<f64>, hint: &Vector3<f64>) -> Vector3<f64> {
     Vector3::x()
 }
 
-/// The DH parameters of a serial chain, or why the model has none.
-pub fn dh_parameters(model: &Model) -> Result<DhTable, String> {
-    // The chain: from the root, follow the one child whose subtree has a moving joint (fixed
-    // bodies, e.g. a payload on a flexible link, are passed through or left aside).
+/// The moving joints of a serial chain, from the root, with their axes at zero joint coordinates
+/// (root frame).
+struct Chain {
+    /// Body of each moving joint.
+    bodies: Vec<usize>,
+    /// A point of each joint axis (the joint frame origin) \[m\].
+    p: Vec<Vector3<f64>>,
+    /// Each joint axis direction (unit).
+    z: Vec<Vector3<f64>>,
+    /// Pose of the last link frame (body of the last moving joint).
+    last_link: Isometry3<f64>,
+}
+
+/// For each body, whether its subtree (below the body itself) holds a moving joint.
+fn moving_below(model: &Model) -> Vec<bool> {
     let nb = model.bodies.len();
     let mut moving_below = vec![false; nb];
     for i in (1..nb).rev() {
@@ -167,6 +178,14 @@ pub fn dh_parameters(model: &Model) -> Result<DhTable, String> {
             }
         }
     }
+    moving_below
+}
+
+/// The chain: from the root, follow the one child whose subtree has a moving joint (fixed
+/// bodies, e.g. a payload on a flexible link, are passed through or left aside). An error when
+/// some link carries two chains (a tree) or there is no moving joint.
+fn serial_chain(model: &Model) -> Result<Chain, String> {
+    let moving_below = moving_below(model);
     let is_moving = |i: usize| {
         model.bodies[i]
             .joint
@@ -218,29 +237,58 @@ pub fn dh_parameters(model: &Model) -> Result<DhTable, String> {
         }
         at = c;
     }
-    let n = chain.len();
-    if n == 0 {
+    if chain.is_empty() {
         return Err("the robot has no moving joint".into());
     }
-    let eps = 1e-12 * (1.0 + p.iter().map(|v| v.norm()).fold(0.0, f64::max));
-    // Common normals: for i in 0..n-1, feet f[i] on axis i, g[i+1] on axis i+1, direction xn[i].
-    let mut f = vec![Vector3::zeros(); n];
-    let mut g = vec![Vector3::zeros(); n];
-    let mut xn = vec![Vector3::zeros(); n];
-    // Frame 0 on axis 1 at the foot of the root origin, x as close to the root x as possible;
-    // frame n on axis n at the foot of the last link origin, x as close to its x as possible.
-    // (So d_1 and d_n carry the offsets along the first and last axes, as in the textbook tables.)
+    Ok(Chain {
+        bodies: chain,
+        p,
+        z,
+        last_link,
+    })
+}
+
+/// DH frame 0 on axis 1 at the foot of the root origin, x as close to the root x as possible,
+/// and frame n on axis n at the foot of the last link origin, x as close to its x as possible
+/// (root frame). So d_1 and d_n carry the offsets along the first and last axes, as in the
+/// textbook tables.
+fn end_frames(chain: &Chain) -> (Frame, Frame) {
+    let (p, z) = (&chain.p, &chain.z);
+    let n = p.len();
     let base = Frame {
         o: p[0] + z[0] * (-p[0]).dot(&z[0]),
         x: perpendicular(&z[0], &Vector3::x()),
         z: z[0],
     };
-    let pl = last_link.translation.vector;
+    let pl = chain.last_link.translation.vector;
     let end = Frame {
         o: p[n - 1] + z[n - 1] * (pl - p[n - 1]).dot(&z[n - 1]),
-        x: perpendicular(&z[n - 1], &(last_link.rotation * Vector3::x())),
+        x: perpendicular(&z[n - 1], &(chain.last_link.rotation * Vector3::x())),
         z: z[n - 1],
     };
+    (base, end)
+}
+
+/// The common normals of consecutive joint axes (root frame \[m\]): for `i` in `0..n-1`, its
+/// foot `f[i]` on axis `i`, its foot `g[i+1]` on axis `i+1` and its direction `x[i]` (unit);
+/// `g[0]` is the origin of the base frame.
+struct Normals {
+    f: Vec<Vector3<f64>>,
+    g: Vec<Vector3<f64>>,
+    x: Vec<Vector3<f64>>,
+}
+
+/// The common normals of the chain's consecutive axes: the closest points for skew or
+/// intersecting axes (direction `z_i × z_{i+1}` where they meet), the normal through the
+/// previous frame origin for parallel ones (direction kept from the previous normal where the
+/// axes coincide).
+fn common_normals(chain: &Chain, base: &Frame) -> Normals {
+    let (p, z) = (&chain.p, &chain.z);
+    let n = p.len();
+    let eps = 1e-12 * (1.0 + p.iter().map(|v| v.norm()).fold(0.0, f64::max));
+    let mut f = vec![Vector3::zeros(); n];
+    let mut g = vec![Vector3::zeros(); n];
+    let mut xn = vec![Vector3::zeros(); n];
     g[0] = base.o;
     let mut prev_x = base.x;
     for i in 0..n.saturating_sub(1) {
@@ -272,14 +320,32 @@ pub fn dh_parameters(model: &Model) -> Result<DhTable, String> {
         xn[i] = x;
         prev_x = x;
     }
+    Normals { f, g, x: xn }
+}
 
-    // Modified: frame 0 = base; frame i (1-based) on axis i at f_i with x along normal i; frame n
-    // = end.
+/// The URDF joint of the chain's `i`-th moving joint.
+fn chain_joint<'m>(model: &'m Model, chain: &Chain, i: usize) -> Result<&'m Joint, String> {
+    model.bodies[chain.bodies[i]]
+        .joint
+        .as_ref()
+        .ok_or_else(|| "a body has no joint".to_string())
+}
+
+/// Modified (Craig) rows: frame 0 = base; frame i (1-based) on axis i at f_i with x along
+/// normal i; frame n = end.
+fn modified_rows(
+    model: &Model,
+    chain: &Chain,
+    normals: &Normals,
+    base: Frame,
+    end: Frame,
+) -> Result<Vec<DhRow>, String> {
+    let n = chain.bodies.len();
     let mut mframes: Vec<Frame> = (0..n.saturating_sub(1))
         .map(|i| Frame {
-            o: f[i],
-            x: xn[i],
-            z: z[i],
+            o: normals.f[i],
+            x: normals.x[i],
+            z: chain.z[i],
         })
         .collect();
     mframes.push(end);
@@ -287,10 +353,7 @@ pub fn dh_parameters(model: &Model) -> Result<DhTable, String> {
     let mut prev = base;
     for (i, fr) in mframes.iter().enumerate() {
         let dv = fr.o - prev.o;
-        let j = model.bodies[chain[i]]
-            .joint
-            .as_ref()
-            .ok_or("a body has no joint")?;
+        let j = chain_joint(model, chain, i)?;
         modified.push(DhRow {
             joint: j.name.clone(),
             kind: j.kind,
@@ -301,14 +364,25 @@ pub fn dh_parameters(model: &Model) -> Result<DhTable, String> {
         });
         prev = *fr;
     }
-    // Standard: frame 0 = base; frame i (1..n-1) on axis i+1 at g_{i+1} with x along normal i;
-    // frame n = end (z along axis n).
+    Ok(modified)
+}
+
+/// Standard rows: frame 0 = base; frame i (1..n-1) on axis i+1 at g_{i+1} with x along normal
+/// i; frame n = end (z along axis n).
+fn standard_rows(
+    model: &Model,
+    chain: &Chain,
+    normals: &Normals,
+    base: Frame,
+    end: Frame,
+) -> Result<Vec<DhRow>, String> {
+    let n = chain.bodies.len();
     let mut sframes = vec![base];
     for i in 1..n {
         sframes.push(Frame {
-            o: g[i],
-            x: xn[i - 1],
-            z: z[i],
+            o: normals.g[i],
+            x: normals.x[i - 1],
+            z: chain.z[i],
         });
     }
     sframes.push(end);
@@ -316,10 +390,7 @@ pub fn dh_parameters(model: &Model) -> Result<DhTable, String> {
     for i in 1..=n {
         let (a0, a1) = (sframes[i - 1], sframes[i]);
         let dv = a1.o - a0.o;
-        let j = model.bodies[chain[i - 1]]
-            .joint
-            .as_ref()
-            .ok_or("a body has no joint")?;
+        let j = chain_joint(model, chain, i - 1)?;
         standard.push(DhRow {
             joint: j.name.clone(),
             kind: j.kind,
@@ -329,6 +400,17 @@ pub fn dh_parameters(model: &Model) -> Result<DhTable, String> {
             alpha: angle(&a0.z, &a1.z, &a1.x),
         });
     }
+    Ok(standard)
+}
+
+/// The DH parameters of a serial chain, or why the model has none.
+pub fn dh_parameters(model: &Model) -> Result<DhTable, String> {
+    let chain = serial_chain(model)?;
+    let n = chain.bodies.len();
+    let (base, end) = end_frames(&chain);
+    let normals = common_normals(&chain, &base);
+    let modified = modified_rows(model, &chain, &normals, base, end)?;
+    let standard = standard_rows(model, &chain, &normals, base, end)?;
     let mut t = DhTable {
         standard,
         modified,
@@ -338,7 +420,7 @@ pub fn dh_parameters(model: &Model) -> Result<DhTable, String> {
         tool_modified: Isometry3::identity(),
     };
     let zeros = vec![0.0; n];
-    t.tool_standard = t.forward_standard(&zeros).inverse() * last_link;
-    t.tool_modified = t.forward_modified(&zeros).inverse() * last_link;
+    t.tool_standard = t.forward_standard(&zeros).inverse() * chain.last_link;
+    t.tool_modified = t.forward_modified(&zeros).inverse() * chain.last_link;
     Ok(t)
 }

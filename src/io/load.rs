@@ -871,108 +871,11 @@ fn beam_for(
     let link = &xr.links[li];
     let entry = entry.cloned().unwrap_or_else(|| link.loc.clone());
     let (modes_y, modes_z) = lf.mode_counts();
-    let mut ok = true;
-    for (dir, n, ei, mloc) in [
-        ("y", modes_y, &lf.ei_y, &lf.modes_y),
-        ("z", modes_z, &lf.ei_z, &lf.modes_z),
-    ] {
-        if n > 0 && ei.is_none() {
-            let loc = mloc.as_ref().map_or(&entry, |m| &m.loc);
-            sink.error(
-                loc,
-                format!("{n} mode(s) in {dir} need a flexural rigidity: give flexural_rigidity (or flexural_rigidity_{dir}) [N·m²]"),
-            );
-            ok = false;
-        }
-    }
+    let mut ok = check_flexural_rigidities(lf, (modes_y, modes_z), &entry, sink);
     let origin = lf.origin.as_ref().map_or(Vector3::zeros(), |o| o.value);
-    let kids = &children_of[li];
-    let child_vec =
-        (kids.len() == 1).then(|| xr.joints[kids[0]].origin.translation.vector - origin);
-    let modes_loc = lf
-        .modes_y
-        .as_ref()
-        .or(lf.modes_z.as_ref())
-        .map_or(&entry, |m| &m.loc)
-        .clone();
-    let why_none = || {
-        if kids.is_empty() {
-            "it is a leaf link (no child joint to end the neutral axis)".to_string()
-        } else {
-            format!(
-                "it has {} child joints, so the neutral axis end is ambiguous",
-                kids.len()
-            )
-        }
-    };
-    let (axis, length) = match (
-        lf.axis.as_ref().map(|a| a.value),
-        lf.length.as_ref().map(|l| l.value),
-        child_vec,
-    ) {
-        (Some(a), Some(l), _) => (a.normalize(), l),
-        (None, Some(l), Some(c)) if c.norm() > 0.0 => (c.normalize(), l),
-        (Some(a), None, Some(c)) => {
-            let a = a.normalize();
-            let l = c.dot(&a);
-            if l.is_nan() || l <= 0.0 {
-                let loc = lf.axis.as_ref().map_or(&entry, |x| &x.loc);
-                sink.error(
-                    loc,
-                    format!("the child joint origin is not ahead along the axis (projection {l} m): give length [m]"),
-                );
-                return None;
-            }
-            (a, l)
-        }
-        (None, None, Some(c)) if c.norm() > 0.0 => (c.normalize(), c.norm()),
-        (_, _, Some(_)) => {
-            sink.error(
-                &modes_loc,
-                "modes on a link without a length: the child joint origin coincides with the start of the neutral axis; give length [m] and axis [x, y, z]",
-            );
-            return None;
-        }
-        (a, l, None) => {
-            let missing = match (a, l) {
-                (None, None) => "length [m] and axis [x, y, z]",
-                (None, Some(_)) => "axis [x, y, z]",
-                _ => "length [m]",
-            };
-            sink.error(
-                &modes_loc,
-                format!(
-                    "modes on a link without a length: {}; give {missing}",
-                    why_none()
-                ),
-            );
-            return None;
-        }
-    };
-    let rotation = match &lf.bending_y {
-        Some(by) => {
-            let y = by.value - axis * by.value.dot(&axis);
-            if y.norm() < 1e-9 * by.value.norm() {
-                sink.error(
-                    &by.loc,
-                    "bending_y is parallel to the neutral axis: expected a direction across it",
-                );
-                return None;
-            }
-            let y = y.normalize();
-            let z = axis.cross(&y);
-            Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[axis, y, z]))
-        }
-        None => Beam::frame_for_axis(&axis)?,
-    };
-    let mass_per_length = match &lf.mass_per_length {
-        Some(m) => m.value,
-        None if inertia.mass > 0.0 => inertia.mass / length,
-        None => {
-            sink.error(&entry, "the link has no mass, so mass_per_length cannot default to mass / length: give mass_per_length [kg/m]");
-            return None;
-        }
-    };
+    let (axis, length) = neutral_axis(xr, lf, origin, &children_of[li], &entry, sink)?;
+    let rotation = beam_rotation(lf, &axis, sink)?;
+    let mass_per_length = beam_mass_per_length(lf, inertia, length, &entry, sink)?;
     let clamped_mass = lf
         .mode_shape
         .as_ref()
@@ -982,33 +885,13 @@ fn beam_for(
         .as_ref()
         .map_or(global_kinematics, |k| k.value);
     if kinematics == BeamKinematics::SecondOrder {
-        if let Some(g) = &lf.geometric_stiffening {
-            sink.warn(
-                &g.loc,
-                "has no effect with second-order kinematics (the geometric stiffness is part of the kinematics): set kinematics: linear to use the add-on term",
-            );
-        }
-        for (dir, n, mloc) in [("y", modes_y, &lf.modes_y), ("z", modes_z, &lf.modes_z)] {
-            if n > MAX_SECOND_ORDER_MODES {
-                let loc = mloc.as_ref().map_or(&entry, |m| &m.loc);
-                sink.error(
-                    loc,
-                    format!("{n} modes in {dir} with second-order kinematics: at most {MAX_SECOND_ORDER_MODES} per direction (its quartic modal integrals grow as n⁴); use fewer modes or kinematics: linear"),
-                );
-                ok = false;
-            }
-        }
+        ok &= check_second_order(lf, (modes_y, modes_z), &entry, sink);
     }
     if !ok {
         return None;
     }
-    for given in [&lf.tip_mass, &lf.tip_inertia].into_iter().flatten() {
-        if !clamped_mass {
-            sink.warn(
-                &given.loc,
-                "has no effect with clamped-free shapes: set mode_shape: clamped-mass to build the modes for this tip load",
-            );
-        }
+    if !clamped_mass {
+        warn_tip_load_unused(lf, sink);
     }
     Some(Beam {
         length,
@@ -1032,6 +915,189 @@ fn beam_for(
             .map_or(global_stiffening, |g| g.value),
         kinematics,
     })
+}
+
+/// Report each bending direction that has modes (`modes_y`, `modes_z`) but no flexural rigidity
+/// (at its `modes_*` key, else at `entry`); false when one was reported.
+fn check_flexural_rigidities(
+    lf: &LinkFlex,
+    (modes_y, modes_z): (usize, usize),
+    entry: &Loc,
+    sink: &mut Sink,
+) -> bool {
+    let mut ok = true;
+    for (dir, n, ei, mloc) in [
+        ("y", modes_y, &lf.ei_y, &lf.modes_y),
+        ("z", modes_z, &lf.ei_z, &lf.modes_z),
+    ] {
+        if n > 0 && ei.is_none() {
+            let loc = mloc.as_ref().map_or(entry, |m| &m.loc);
+            sink.error(
+                loc,
+                format!("{n} mode(s) in {dir} need a flexural rigidity: give flexural_rigidity (or flexural_rigidity_{dir}) [N·m²]"),
+            );
+            ok = false;
+        }
+    }
+    ok
+}
+
+/// The beam's neutral axis from `origin` (body frame \[m\]): its unit direction and length
+/// \[m\], as given, or from the origin of the one child joint (`kids`, the link's child joints)
+/// where the axis or the length is missing; `None` (reported) when neither gives it.
+fn neutral_axis(
+    xr: &XRobot,
+    lf: &LinkFlex,
+    origin: Vector3<f64>,
+    kids: &[usize],
+    entry: &Loc,
+    sink: &mut Sink,
+) -> Option<(Vector3<f64>, f64)> {
+    let child_vec =
+        (kids.len() == 1).then(|| xr.joints[kids[0]].origin.translation.vector - origin);
+    let modes_loc = lf
+        .modes_y
+        .as_ref()
+        .or(lf.modes_z.as_ref())
+        .map_or(entry, |m| &m.loc)
+        .clone();
+    let why_none = || {
+        if kids.is_empty() {
+            "it is a leaf link (no child joint to end the neutral axis)".to_string()
+        } else {
+            format!(
+                "it has {} child joints, so the neutral axis end is ambiguous",
+                kids.len()
+            )
+        }
+    };
+    match (
+        lf.axis.as_ref().map(|a| a.value),
+        lf.length.as_ref().map(|l| l.value),
+        child_vec,
+    ) {
+        (Some(a), Some(l), _) => Some((a.normalize(), l)),
+        (None, Some(l), Some(c)) if c.norm() > 0.0 => Some((c.normalize(), l)),
+        (Some(a), None, Some(c)) => {
+            let a = a.normalize();
+            let l = c.dot(&a);
+            if l.is_nan() || l <= 0.0 {
+                let loc = lf.axis.as_ref().map_or(entry, |x| &x.loc);
+                sink.error(
+                    loc,
+                    format!("the child joint origin is not ahead along the axis (projection {l} m): give length [m]"),
+                );
+                return None;
+            }
+            Some((a, l))
+        }
+        (None, None, Some(c)) if c.norm() > 0.0 => Some((c.normalize(), c.norm())),
+        (_, _, Some(_)) => {
+            sink.error(
+                &modes_loc,
+                "modes on a link without a length: the child joint origin coincides with the start of the neutral axis; give length [m] and axis [x, y, z]",
+            );
+            None
+        }
+        (a, l, None) => {
+            let missing = match (a, l) {
+                (None, None) => "length [m] and axis [x, y, z]",
+                (None, Some(_)) => "axis [x, y, z]",
+                _ => "length [m]",
+            };
+            sink.error(
+                &modes_loc,
+                format!(
+                    "modes on a link without a length: {}; give {missing}",
+                    why_none()
+                ),
+            );
+            None
+        }
+    }
+}
+
+/// The beam frame in the body frame: x along the neutral `axis`, y along `bending_y` (its part
+/// across the axis) when given, else [`Beam::frame_for_axis`]; `None` (reported) when
+/// `bending_y` is parallel to the axis.
+fn beam_rotation(lf: &LinkFlex, axis: &Vector3<f64>, sink: &mut Sink) -> Option<Rotation3<f64>> {
+    match &lf.bending_y {
+        Some(by) => {
+            let y = by.value - axis * by.value.dot(axis);
+            if y.norm() < 1e-9 * by.value.norm() {
+                sink.error(
+                    &by.loc,
+                    "bending_y is parallel to the neutral axis: expected a direction across it",
+                );
+                return None;
+            }
+            let y = y.normalize();
+            let z = axis.cross(&y);
+            Some(Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
+                *axis, y, z,
+            ])))
+        }
+        None => Beam::frame_for_axis(axis),
+    }
+}
+
+/// The beam's mass per length \[kg/m\]: as given, else the link's mass over the beam `length`
+/// \[m\]; `None` (reported at `entry`) for a massless link without it.
+fn beam_mass_per_length(
+    lf: &LinkFlex,
+    inertia: &RigidInertia,
+    length: f64,
+    entry: &Loc,
+    sink: &mut Sink,
+) -> Option<f64> {
+    match &lf.mass_per_length {
+        Some(m) => Some(m.value),
+        None if inertia.mass > 0.0 => Some(inertia.mass / length),
+        None => {
+            sink.error(entry, "the link has no mass, so mass_per_length cannot default to mass / length: give mass_per_length [kg/m]");
+            None
+        }
+    }
+}
+
+/// Checks of a beam with second-order kinematics: a `geometric_stiffening` key is a warning
+/// (no effect), more than [`MAX_SECOND_ORDER_MODES`] modes in a direction an error; false when
+/// an error was reported.
+fn check_second_order(
+    lf: &LinkFlex,
+    (modes_y, modes_z): (usize, usize),
+    entry: &Loc,
+    sink: &mut Sink,
+) -> bool {
+    if let Some(g) = &lf.geometric_stiffening {
+        sink.warn(
+            &g.loc,
+            "has no effect with second-order kinematics (the geometric stiffness is part of the kinematics): set kinematics: linear to use the add-on term",
+        );
+    }
+    let mut ok = true;
+    for (dir, n, mloc) in [("y", modes_y, &lf.modes_y), ("z", modes_z, &lf.modes_z)] {
+        if n > MAX_SECOND_ORDER_MODES {
+            let loc = mloc.as_ref().map_or(entry, |m| &m.loc);
+            sink.error(
+                loc,
+                format!("{n} modes in {dir} with second-order kinematics: at most {MAX_SECOND_ORDER_MODES} per direction (its quartic modal integrals grow as n⁴); use fewer modes or kinematics: linear"),
+            );
+            ok = false;
+        }
+    }
+    ok
+}
+
+/// Warn at each given tip load (`tip_mass`, `tip_inertia`) that it has no effect: for a beam
+/// with clamped-free mode shapes.
+fn warn_tip_load_unused(lf: &LinkFlex, sink: &mut Sink) {
+    for given in [&lf.tip_mass, &lf.tip_inertia].into_iter().flatten() {
+        sink.warn(
+            &given.loc,
+            "has no effect with clamped-free shapes: set mode_shape: clamped-mass to build the modes for this tip load",
+        );
+    }
 }
 
 /// Most modes per bending direction with second-order kinematics.

@@ -451,174 +451,15 @@ impl<'a, 'input> Reader<'a, 'input> {
             ],
             &el,
         );
-        let kind = match node.attribute("type") {
-            Some("revolute") => Some(XKind::Revolute),
-            Some("continuous") => Some(XKind::Continuous),
-            Some("prismatic") => Some(XKind::Prismatic),
-            Some("fixed") => Some(XKind::Fixed),
-            Some(t @ ("floating" | "planar" | "spherical")) => {
-                let l = self.attr_loc(node, "type", &el);
-                self.sink.error(
-                    &l,
-                    format!("{t} joints are not supported yet: use revolute, continuous, prismatic or fixed"),
-                );
-                None
-            }
-            Some(t) => {
-                let l = self.attr_loc(node, "type", &el);
-                self.sink.error(
-                    &l,
-                    format!("unknown joint type \"{t}\": expected revolute, continuous, prismatic or fixed"),
-                );
-                None
-            }
-            None => {
-                self.sink.error(
-                    &loc,
-                    "<joint> needs a type attribute (revolute, continuous, prismatic or fixed)",
-                );
-                None
-            }
-        };
-        let link_ref = |tag: &str, this: &mut Self| -> Option<Located<String>> {
-            match child(node, tag) {
-                Some(n) => match n.attribute("link") {
-                    Some(l) => Some(Located {
-                        value: l.to_string(),
-                        loc: this.attr_loc(n, "link", &el),
-                    }),
-                    None => {
-                        let l = this.loc(n, &el);
-                        this.sink
-                            .error(&l, format!("<{tag}> needs a link attribute"));
-                        None
-                    }
-                },
-                None => {
-                    this.sink
-                        .error(&loc, format!("<joint> needs a <{tag} link=\"..\"/>"));
-                    None
-                }
-            }
-        };
-        let parent = link_ref("parent", self);
-        let child_link = link_ref("child", self);
+        let kind = self.joint_kind(node, &el, &loc);
+        let parent = self.joint_link(node, "parent", &el, &loc);
+        let child_link = self.joint_link(node, "child", &el, &loc);
         let origin = self.origin(node, &el);
-        let mut axis = Some(Vector3::x());
-        if let Some(a) = child(node, "axis") {
-            let ael = format!("{el} <axis>");
-            axis = match self.vec3(a, "xyz", &ael) {
-                Ok(Some(v)) if v.norm() > 0.0 => Some(v),
-                Ok(Some(_)) => {
-                    if kind.as_ref().is_some_and(|k| *k != XKind::Fixed) {
-                        let l = self.attr_loc(a, "xyz", &ael);
-                        self.sink.error(&l, "the axis is zero: expected a non-zero direction \"x y z\" (it is normalized)");
-                    }
-                    None
-                }
-                Ok(None) => {
-                    let l = self.loc(a, &ael);
-                    self.sink.error(&l, "<axis> needs an xyz attribute");
-                    None
-                }
-                Err(()) => None,
-            };
-        }
-        let mut limits = JointLimits::default();
-        if let Some(l) = child(node, "limit") {
-            let lel = format!("{el} <limit>");
-            let default = if self.v12 { None } else { Some(0.0) };
-            let lower = self.num(l, "lower", &lel, true).ok().flatten();
-            let upper = self.num(l, "upper", &lel, true).ok().flatten();
-            let effort = self.num(l, "effort", &lel, true).ok().flatten();
-            let velocity = self.num(l, "velocity", &lel, true).ok().flatten();
-            for (n, v) in [("effort", effort), ("velocity", velocity)] {
-                if v.is_some_and(|v| v < 0.0) {
-                    let ll = self.attr_loc(l, n, &lel);
-                    self.sink.error(
-                        &ll,
-                        format!("{n} must be non-negative, got {}", v.unwrap_or_default()),
-                    );
-                }
-            }
-            if !self.v12 && l.attribute("velocity").is_none() {
-                let ll = self.loc(l, &lel);
-                self.sink
-                    .error(&ll, "<limit> needs a velocity attribute [rad/s or m/s]");
-            }
-            limits.lower = lower.or(default).filter(|v| v.is_finite());
-            limits.upper = upper.or(default).filter(|v| v.is_finite());
-            if let (Some(lo), Some(hi)) = (limits.lower, limits.upper) {
-                if hi < lo && kind != Some(XKind::Continuous) {
-                    let ll = self.loc(l, &lel);
-                    self.sink
-                        .error(&ll, format!("upper limit {hi} is below lower limit {lo}"));
-                }
-            }
-            limits.effort = effort.filter(|v| v.is_finite());
-            limits.velocity = velocity.filter(|v| v.is_finite());
-            if kind == Some(XKind::Continuous) {
-                limits.lower = None;
-                limits.upper = None;
-            }
-        }
-        let (mut damping, mut friction) = (0.0, 0.0);
-        if let Some(d) = child(node, "dynamics") {
-            let del = format!("{el} <dynamics>");
-            for (attr, slot) in [("damping", &mut damping), ("friction", &mut friction)] {
-                if let Ok(Some(v)) = self.num(d, attr, &del, false) {
-                    if v < 0.0 {
-                        let l = self.attr_loc(d, attr, &del);
-                        self.sink
-                            .error(&l, format!("{attr} must be non-negative, got {v}"));
-                    } else {
-                        *slot = v;
-                    }
-                }
-            }
-        }
-        let mimic = match child(node, "mimic") {
-            Some(m) => {
-                let mel = format!("{el} <mimic>");
-                let mloc = self.loc(m, &mel);
-                let multiplier = self
-                    .num(m, "multiplier", &mel, false)
-                    .ok()
-                    .flatten()
-                    .unwrap_or(1.0);
-                let offset = self
-                    .num(m, "offset", &mel, false)
-                    .ok()
-                    .flatten()
-                    .unwrap_or(0.0);
-                match m.attribute("joint") {
-                    Some(j) => Some(Located {
-                        value: Mimic {
-                            joint: j.to_string(),
-                            multiplier,
-                            offset,
-                        },
-                        loc: mloc,
-                    }),
-                    None => {
-                        self.sink.error(&mloc, "<mimic> needs a joint attribute");
-                        None
-                    }
-                }
-            }
-            None => None,
-        };
-        let (flex, flex_loc) = match self.flex_element(node, &el) {
-            Some((n, l)) => {
-                let mut f = JointFlex::default();
-                for a in n.attributes() {
-                    let kl = self.attr_key_loc(a, &format!("{el} <flexibility {}>", a.name()));
-                    set_joint_key(&mut f, a.name(), Raw::Attr(a.value()), &kl, self.sink);
-                }
-                (Some(f), Some(l))
-            }
-            None => (None, None),
-        };
+        let axis = self.joint_axis(node, &el, kind.as_ref());
+        let limits = self.joint_limits(node, &el, kind.as_ref());
+        let (damping, friction) = self.joint_dynamics(node, &el);
+        let mimic = self.joint_mimic(node, &el);
+        let (flex, flex_loc) = self.joint_flex(node, &el);
         Some(XJoint {
             name,
             loc,
@@ -634,6 +475,212 @@ impl<'a, 'input> Reader<'a, 'input> {
             flex,
             flex_loc,
         })
+    }
+
+    /// The joint's `type` attribute; `None` (reported) when missing, unknown or not supported.
+    fn joint_kind(&mut self, node: Node, el: &str, loc: &Loc) -> Option<XKind> {
+        match node.attribute("type") {
+            Some("revolute") => Some(XKind::Revolute),
+            Some("continuous") => Some(XKind::Continuous),
+            Some("prismatic") => Some(XKind::Prismatic),
+            Some("fixed") => Some(XKind::Fixed),
+            Some(t @ ("floating" | "planar" | "spherical")) => {
+                let l = self.attr_loc(node, "type", el);
+                self.sink.error(
+                    &l,
+                    format!("{t} joints are not supported yet: use revolute, continuous, prismatic or fixed"),
+                );
+                None
+            }
+            Some(t) => {
+                let l = self.attr_loc(node, "type", el);
+                self.sink.error(
+                    &l,
+                    format!("unknown joint type \"{t}\": expected revolute, continuous, prismatic or fixed"),
+                );
+                None
+            }
+            None => {
+                self.sink.error(
+                    loc,
+                    "<joint> needs a type attribute (revolute, continuous, prismatic or fixed)",
+                );
+                None
+            }
+        }
+    }
+
+    /// The link named by the joint's `<parent link>` or `<child link>` (`tag`), located at its
+    /// `link` attribute; `None` (reported) when the element or the attribute is missing.
+    fn joint_link(
+        &mut self,
+        node: Node,
+        tag: &str,
+        el: &str,
+        loc: &Loc,
+    ) -> Option<Located<String>> {
+        match child(node, tag) {
+            Some(n) => match n.attribute("link") {
+                Some(l) => Some(Located {
+                    value: l.to_string(),
+                    loc: self.attr_loc(n, "link", el),
+                }),
+                None => {
+                    let l = self.loc(n, el);
+                    self.sink
+                        .error(&l, format!("<{tag}> needs a link attribute"));
+                    None
+                }
+            },
+            None => {
+                self.sink
+                    .error(loc, format!("<joint> needs a <{tag} link=\"..\"/>"));
+                None
+            }
+        }
+    }
+
+    /// The joint axis as written in `<axis xyz>` (joint frame, not normalized; x when there is
+    /// no `<axis>`); `None` when unreadable or zero (a zero axis is reported unless the joint is
+    /// fixed).
+    fn joint_axis(&mut self, node: Node, el: &str, kind: Option<&XKind>) -> Option<Vector3<f64>> {
+        let Some(a) = child(node, "axis") else {
+            return Some(Vector3::x());
+        };
+        let ael = format!("{el} <axis>");
+        match self.vec3(a, "xyz", &ael) {
+            Ok(Some(v)) if v.norm() > 0.0 => Some(v),
+            Ok(Some(_)) => {
+                if kind.is_some_and(|k| *k != XKind::Fixed) {
+                    let l = self.attr_loc(a, "xyz", &ael);
+                    self.sink.error(&l, "the axis is zero: expected a non-zero direction \"x y z\" (it is normalized)");
+                }
+                None
+            }
+            Ok(None) => {
+                let l = self.loc(a, &ael);
+                self.sink.error(&l, "<axis> needs an xyz attribute");
+                None
+            }
+            Err(()) => None,
+        }
+    }
+
+    /// The joint's `<limit>`: position limits \[rad or m\] (none for a continuous joint; 0 when
+    /// missing before URDF 1.2; infinite values mean no limit), effort \[N·m or N\] and velocity
+    /// \[rad/s or m/s\]; negative effort or velocity, a missing velocity (before 1.2) and crossed
+    /// limits are reported.
+    fn joint_limits(&mut self, node: Node, el: &str, kind: Option<&XKind>) -> JointLimits {
+        let mut limits = JointLimits::default();
+        let Some(l) = child(node, "limit") else {
+            return limits;
+        };
+        let lel = format!("{el} <limit>");
+        let default = if self.v12 { None } else { Some(0.0) };
+        let lower = self.num(l, "lower", &lel, true).ok().flatten();
+        let upper = self.num(l, "upper", &lel, true).ok().flatten();
+        let effort = self.num(l, "effort", &lel, true).ok().flatten();
+        let velocity = self.num(l, "velocity", &lel, true).ok().flatten();
+        for (n, v) in [("effort", effort), ("velocity", velocity)] {
+            if v.is_some_and(|v| v < 0.0) {
+                let ll = self.attr_loc(l, n, &lel);
+                self.sink.error(
+                    &ll,
+                    format!("{n} must be non-negative, got {}", v.unwrap_or_default()),
+                );
+            }
+        }
+        if !self.v12 && l.attribute("velocity").is_none() {
+            let ll = self.loc(l, &lel);
+            self.sink
+                .error(&ll, "<limit> needs a velocity attribute [rad/s or m/s]");
+        }
+        let continuous = kind == Some(&XKind::Continuous);
+        limits.lower = lower.or(default).filter(|v| v.is_finite());
+        limits.upper = upper.or(default).filter(|v| v.is_finite());
+        if let (Some(lo), Some(hi)) = (limits.lower, limits.upper) {
+            if hi < lo && !continuous {
+                let ll = self.loc(l, &lel);
+                self.sink
+                    .error(&ll, format!("upper limit {hi} is below lower limit {lo}"));
+            }
+        }
+        limits.effort = effort.filter(|v| v.is_finite());
+        limits.velocity = velocity.filter(|v| v.is_finite());
+        if continuous {
+            limits.lower = None;
+            limits.upper = None;
+        }
+        limits
+    }
+
+    /// The joint's `<dynamics>`: viscous damping \[N·m·s/rad or N·s/m\] and friction \[N·m or
+    /// N\], 0 when not given; negative values are reported (and read as 0).
+    fn joint_dynamics(&mut self, node: Node, el: &str) -> (f64, f64) {
+        let (mut damping, mut friction) = (0.0, 0.0);
+        if let Some(d) = child(node, "dynamics") {
+            let del = format!("{el} <dynamics>");
+            for (attr, slot) in [("damping", &mut damping), ("friction", &mut friction)] {
+                if let Ok(Some(v)) = self.num(d, attr, &del, false) {
+                    if v < 0.0 {
+                        let l = self.attr_loc(d, attr, &del);
+                        self.sink
+                            .error(&l, format!("{attr} must be non-negative, got {v}"));
+                    } else {
+                        *slot = v;
+                    }
+                }
+            }
+        }
+        (damping, friction)
+    }
+
+    /// The joint's `<mimic joint multiplier offset>` (multiplier 1 and offset 0 by default),
+    /// located at the element; `None` when absent, or (reported) without a joint attribute.
+    fn joint_mimic(&mut self, node: Node, el: &str) -> Option<Located<Mimic>> {
+        let m = child(node, "mimic")?;
+        let mel = format!("{el} <mimic>");
+        let mloc = self.loc(m, &mel);
+        let multiplier = self
+            .num(m, "multiplier", &mel, false)
+            .ok()
+            .flatten()
+            .unwrap_or(1.0);
+        let offset = self
+            .num(m, "offset", &mel, false)
+            .ok()
+            .flatten()
+            .unwrap_or(0.0);
+        match m.attribute("joint") {
+            Some(j) => Some(Located {
+                value: Mimic {
+                    joint: j.to_string(),
+                    multiplier,
+                    offset,
+                },
+                loc: mloc,
+            }),
+            None => {
+                self.sink.error(&mloc, "<mimic> needs a joint attribute");
+                None
+            }
+        }
+    }
+
+    /// The joint's inline `<flexibility .../>` (its attributes as flexibility keys) and the
+    /// element's location; `(None, None)` without one.
+    fn joint_flex(&mut self, node: Node, el: &str) -> (Option<JointFlex>, Option<Loc>) {
+        match self.flex_element(node, el) {
+            Some((n, l)) => {
+                let mut f = JointFlex::default();
+                for a in n.attributes() {
+                    let kl = self.attr_key_loc(a, &format!("{el} <flexibility {}>", a.name()));
+                    set_joint_key(&mut f, a.name(), Raw::Attr(a.value()), &kl, self.sink);
+                }
+                (Some(f), Some(l))
+            }
+            None => (None, None),
+        }
     }
 
     fn transmission(&mut self, node: Node) -> Option<XTransmission> {
