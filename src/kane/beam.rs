@@ -127,12 +127,41 @@ impl FlexState {
         rigid: &(f64, Vector3<f64>, Matrix3<f64>),
         e: &[f64],
     ) {
-        let n = modes.len();
         let (_, mc, io) = *rigid;
-        let ax = modes.axis;
-        let o = modes.origin;
-        let dirs = &modes.directions;
         // Linear parts (the paper's eq. 6 kinematics).
+        let (s, pe, dm) = self.linear_sums(modes, mc, e);
+        self.r.copy_from(&self.r0);
+        if !modes.is_second_order() {
+            self.linear_partials(modes);
+            self.s = s;
+            self.istar = deformed_inertia(io, pe, dm);
+            return;
+        }
+        // Second-order (foreshortening) parts.
+        let (gamma0, gamma1) = self.quadratic_sums(modes, e);
+        self.cubic_sums(modes, e);
+        let q4sum = self.quartic_sums(modes, e);
+        let t3v = self.second_order_partials(modes, e);
+        let (ax, o) = (modes.axis, modes.origin);
+        let p_tot = pe - (o * gamma0 + ax * gamma1) * ax.transpose() * 0.5;
+        let d_tot = dm - (t3v * ax.transpose() + ax * t3v.transpose()) * 0.5
+            + ax * ax.transpose() * (0.25 * q4sum);
+        self.s = s - ax * (0.5 * gamma0);
+        self.istar = deformed_inertia(io, p_tot, d_tot);
+    }
+
+    /// The linear-kinematics sums: fills `y_k = Σ_j m_jk e_j d_j` \[kg·m\] and returns the first
+    /// moment `m c + Σ_k E_k e_k` \[kg·m\], `P = Σ_k P_k e_k` and `D = Σ_k y_k (d_k e_k)ᵀ`
+    /// \[kg·m²\] (body frame).
+    #[inline]
+    fn linear_sums(
+        &mut self,
+        modes: &BeamModes,
+        mc: Vector3<f64>,
+        e: &[f64],
+    ) -> (Vector3<f64>, Matrix3<f64>, Matrix3<f64>) {
+        let n = modes.len();
+        let dirs = &modes.directions;
         let mass = modes.mass.as_slice();
         let mut s = mc;
         let mut pe = Matrix3::zeros();
@@ -148,28 +177,29 @@ impl FlexState {
             pe += modes.p_tensor[k] * e[k];
             dm += y * (dirs[k] * e[k]).transpose();
         }
-        self.r.copy_from(&self.r0);
-        if !modes.is_second_order() {
-            for k in 0..n {
-                let (dk, y) = (dirs[k], self.y[k]);
-                self.et[k] = modes.first_moment[k];
-                self.hk[k] = self.hk0[k] + y.cross(&dk);
-                self.w[k] = self.w0[k] + dk * y.transpose();
-                self.trw[k] = self.trw0[k] + y.dot(&dk);
-            }
-            self.s = s;
-            self.istar = io + Matrix3::identity() * (2.0 * pe.trace() + dm.trace())
-                - pe
-                - pe.transpose()
-                - dm;
-            return;
+        (s, pe, dm)
+    }
+
+    /// The modal partials `Ẽ_k`, `h_k`, `W_k`, `tr W_k` of the linear kinematics (after
+    /// [`FlexState::linear_sums`]).
+    #[inline]
+    fn linear_partials(&mut self, modes: &BeamModes) {
+        let dirs = &modes.directions;
+        for k in 0..modes.len() {
+            let (dk, y) = (dirs[k], self.y[k]);
+            self.et[k] = modes.first_moment[k];
+            self.hk[k] = self.hk0[k] + y.cross(&dk);
+            self.w[k] = self.w0[k] + dk * y.transpose();
+            self.trw[k] = self.trw0[k] + y.dot(&dk);
         }
-        // Second-order (foreshortening) parts.
-        let (g0, g1, t3) = (
-            modes.fs_mass.as_slice(),
-            modes.fs_moment.as_slice(),
-            &modes.fs_cubic,
-        );
+    }
+
+    /// Second order: fills `Ge` and `G₁e` (G, G₁ symmetric, block-diagonal by bending
+    /// direction) and returns `(eᵀGe, eᵀG₁e)`.
+    #[inline]
+    fn quadratic_sums(&mut self, modes: &BeamModes, e: &[f64]) -> (f64, f64) {
+        let n = modes.len();
+        let (g0, g1) = (modes.fs_mass.as_slice(), modes.fs_moment.as_slice());
         let blocks = &modes.blocks;
         let mut gamma0 = 0.0;
         let mut gamma1 = 0.0;
@@ -186,29 +216,41 @@ impl FlexState {
             gamma0 += a0 * e[k];
             gamma1 += a1 * e[k];
         }
-        // A_jk = Σ_l T_{j,kl} e_l, τ_j = Σ_k A_jk e_k.
-        {
-            let a = self.a.as_mut_slice();
-            for j in 0..n {
-                let mut tj = 0.0;
-                for k in 0..n {
-                    let b = blocks[k].clone();
-                    let base = (j * n + k) * n;
-                    let x: f64 = t3[base + b.start..base + b.end]
-                        .iter()
-                        .zip(&e[b])
-                        .map(|(t, el)| t * el)
-                        .sum();
-                    a[j + k * n] = x;
-                    tj += x * e[k];
-                }
-                self.tau[j] = tj;
+        (gamma0, gamma1)
+    }
+
+    /// Second order: fills `A_jk = Σ_l T_{j,kl} e_l` and `τ_j = Σ_k A_jk e_k`.
+    #[inline]
+    fn cubic_sums(&mut self, modes: &BeamModes, e: &[f64]) {
+        let n = modes.len();
+        let t3 = &modes.fs_cubic;
+        let blocks = &modes.blocks;
+        let a = self.a.as_mut_slice();
+        for j in 0..n {
+            let mut tj = 0.0;
+            for k in 0..n {
+                let b = blocks[k].clone();
+                let base = (j * n + k) * n;
+                let x: f64 = t3[base + b.start..base + b.end]
+                    .iter()
+                    .zip(&e[b])
+                    .map(|(t, el)| t * el)
+                    .sum();
+                a[j + k * n] = x;
+                tj += x * e[k];
             }
+            self.tau[j] = tj;
         }
-        // The quartic parts (packed, [`crate::model::QuarticForms`]): with ε = e⊗e packed,
-        // D = Q̂ε gives D_jl = Σ_km Q_{jl,km} e_k e_m = ∫ρ H_jl u₂ and c_j = Σ_l D_jl e_l =
-        // ∫ρ (He)_j u₂; B_jk = Σ_lm Q_{jl,km} e_l e_m = ∫ρ (He)_j (He)_k (symmetric) goes
-        // into r.
+    }
+
+    /// Second order, the quartic parts (packed, [`crate::model::QuarticForms`]): with ε = e⊗e
+    /// packed, D = Q̂ε gives D_jl = Σ_km Q_{jl,km} e_k e_m = ∫ρ H_jl u₂ and c_j = Σ_l D_jl e_l =
+    /// ∫ρ (He)_j u₂ (filled in `c`); B_jk = Σ_lm Q_{jl,km} e_l e_m = ∫ρ (He)_j (He)_k
+    /// (symmetric) is added to `r`. Returns `Σ_j c_j e_j = ∫ρ u₂²`.
+    #[inline]
+    fn quartic_sums(&mut self, modes: &BeamModes, e: &[f64]) -> f64 {
+        let n = modes.len();
+        let blocks = &modes.blocks;
         let qf = &modes.quartic;
         qf.products(e, &mut self.eps);
         packed_mat_vec(&qf.quartic, &self.eps, &mut self.dq);
@@ -222,29 +264,37 @@ impl FlexState {
             q4sum += ck * e[j];
         }
         qf.outer(e, &mut self.eo);
-        {
-            let nb = qf.blocks.len();
-            let r = self.r.as_mut_slice();
-            for j in 0..n {
-                let bj = qf.block_of[j];
-                for k in j..n {
-                    let bk = qf.block_of[k];
-                    let len = blocks[j].len() * blocks[k].len();
-                    let o = &self.eo[qf.outer_offset[bj * nb + bk]..][..len];
-                    let q = &qf.cross[qf.cross_offset[j * n + k]..][..len];
-                    let b: f64 = q.iter().zip(o).map(|(q, o)| q * o).sum();
-                    r[j + k * n] += b;
-                    if k != j {
-                        r[k + j * n] += b;
-                    }
+        let nb = qf.blocks.len();
+        let r = self.r.as_mut_slice();
+        for j in 0..n {
+            let bj = qf.block_of[j];
+            for k in j..n {
+                let bk = qf.block_of[k];
+                let len = blocks[j].len() * blocks[k].len();
+                let o = &self.eo[qf.outer_offset[bj * nb + bk]..][..len];
+                let q = &qf.cross[qf.cross_offset[j * n + k]..][..len];
+                let b: f64 = q.iter().zip(o).map(|(q, o)| q * o).sum();
+                r[j + k * n] += b;
+                if k != j {
+                    r[k + j * n] += b;
                 }
             }
         }
-        // First moment and its partials: with u_k = y_k − ½τ_k a and
-        // z_k = −o (Ge)_k − a (G₁e)_k − Σ_j e_j A_jk d_j + ½ c_k a,
-        // h_k = axial(P_k) + u_k×d_k − (o×a)(Ge)_k − (Σ_j e_j A_jk d_j)×a,
-        // W_k = P_kᵀ + d_k u_kᵀ + a z_kᵀ, tr W_k = tr P_k + d_k·u_k + a·z_k.
-        s -= ax * (0.5 * gamma0);
+        q4sum
+    }
+
+    /// Second order: the modal partials of the first moment (after the quadratic, cubic and
+    /// quartic sums). With u_k = y_k − ½τ_k a and
+    /// z_k = −o (Ge)_k − a (G₁e)_k − Σ_j e_j A_jk d_j + ½ c_k a,
+    /// h_k = axial(P_k) + u_k×d_k − (o×a)(Ge)_k − (Σ_j e_j A_jk d_j)×a,
+    /// W_k = P_kᵀ + d_k u_kᵀ + a z_kᵀ, tr W_k = tr P_k + d_k·u_k + a·z_k.
+    /// Returns `Σ_j τ_j e_j d_j` (body frame) for the deformed inertia.
+    #[inline]
+    fn second_order_partials(&mut self, modes: &BeamModes, e: &[f64]) -> Vector3<f64> {
+        let n = modes.len();
+        let ax = modes.axis;
+        let o = modes.origin;
+        let dirs = &modes.directions;
         let mut t3v = Vector3::zeros();
         for j in 0..n {
             t3v += dirs[j] * (e[j] * self.tau[j]);
@@ -265,14 +315,7 @@ impl FlexState {
             self.w[k] = self.w0[k] + dk * u.transpose() + ax * z.transpose();
             self.trw[k] = self.trw0[k] + dk.dot(&u) + ax.dot(&z);
         }
-        let p_tot = pe - (o * gamma0 + ax * gamma1) * ax.transpose() * 0.5;
-        let d_tot = dm - (t3v * ax.transpose() + ax * t3v.transpose()) * 0.5
-            + ax * ax.transpose() * (0.25 * q4sum);
-        self.s = s;
-        self.istar = io + Matrix3::identity() * (2.0 * p_tot.trace() + d_tot.trace())
-            - p_tot
-            - p_tot.transpose()
-            - d_tot;
+        t3v
     }
 
     /// Velocity-level terms of the second-order kinematics for modal speeds `ed` (after
@@ -347,6 +390,14 @@ impl FlexState {
         }
         -(a1.cross(&ax) + ax.cross(&dk) * a2)
     }
+}
+
+/// The inertia tensor about the body origin \[kg·m²\] of the deformed body with rigid inertia
+/// `io` about the origin, `p = ∫ρ r δᵀ` and `d = ∫ρ δ δᵀ` (body frame):
+/// `I*(e) = I_o + (2 tr P + tr D) 1 − P − Pᵀ − D`.
+#[inline(always)]
+fn deformed_inertia(io: Matrix3<f64>, p: Matrix3<f64>, d: Matrix3<f64>) -> Matrix3<f64> {
+    io + Matrix3::identity() * (2.0 * p.trace() + d.trace()) - p - p.transpose() - d
 }
 
 /// The tangent angle of an inextensible beam as a function of its linear slope rotation, to
