@@ -281,6 +281,18 @@ fn mat_vec(a: &DMatrix<f64>, x: &[f64], out: &mut [f64]) {
     }
 }
 
+/// How the simplified Newton iteration of a step ended.
+enum Newton {
+    /// Converged after this many iterations.
+    Converged {
+        /// Newton iterations done.
+        iterations: u32,
+    },
+    /// Stopped (no convergence in time, divergence, a non-finite value): the step is rejected
+    /// with this outcome.
+    Rejected(StepOutcome),
+}
+
 /// RADAU5 (see the module docs).
 pub struct Radau5 {
     s: Radau5Settings,
@@ -390,6 +402,308 @@ impl Radau5 {
         }
         StepOutcome::rejected(RejectReason::NewtonFailure, None, Some(h_new))
     }
+
+    /// The error scale `atol_i + rtol·|y_i|` (transformed tolerances) at the step start.
+    fn update_scale(&mut self) {
+        for i in 0..self.n {
+            self.scal[i] = self.atol[i] + self.rtol * self.y[i].abs();
+        }
+    }
+
+    /// A new Jacobian at the step start when the kept one is invalid, and new factorizations of
+    /// the iteration matrices when they are invalid or were made for another step size `h`;
+    /// false when a matrix is singular.
+    fn prepare_linear_systems(
+        &mut self,
+        sys: &mut SystemHandle<'_>,
+        h: f64,
+    ) -> Result<bool, IntegratorError> {
+        if !self.jac_valid {
+            sys.jacobian(self.t, &self.y, Some(&self.f0), &mut self.jac)?;
+            self.jac_valid = true;
+            self.caljac = true;
+            self.lu_valid = false;
+        }
+        if !self.lu_valid || self.lu_h != h {
+            return Ok(self.factor(sys, h));
+        }
+        Ok(true)
+    }
+
+    /// Newton's starting values for a step of size `h`: zero on the first step (or after a
+    /// reset), else the previous step's collocation polynomial extrapolated to the new stage
+    /// times (`z`, and `w = T⁻¹z`).
+    fn starting_values(&mut self, h: f64) {
+        let k = self.k;
+        if self.first || self.h_old == 0.0 {
+            for i in 0..3 {
+                self.z[i].fill(0.0);
+                self.w[i].fill(0.0);
+            }
+        } else {
+            let c3q = h / self.h_old;
+            let cq = [k.c1 * c3q, k.c2 * c3q, c3q];
+            for i in 0..self.n {
+                let (a1, a2, a3) = (self.cont[1][i], self.cont[2][i], self.cont[3][i]);
+                for s in 0..3 {
+                    self.z[s][i] = cq[s] * (a1 + (cq[s] - k.c2m1) * (a2 + (cq[s] - k.c1m1) * a3));
+                }
+                let (z1, z2, z3) = (self.z[0][i], self.z[1][i], self.z[2][i]);
+                for s in 0..3 {
+                    self.w[s][i] = TI[s][0] * z1 + TI[s][1] * z2 + TI[s][2] * z3;
+                }
+            }
+        }
+    }
+
+    /// The simplified Newton iteration on the transformed stage system, from the starting
+    /// values: at most `nit` iterations, stopped early (rejecting the step, with a smaller
+    /// suggested step) when a stage value is not finite or the contraction rate predicts no
+    /// convergence in time.
+    fn newton(&mut self, sys: &mut SystemHandle<'_>, h: f64) -> Result<Newton, IntegratorError> {
+        let nit = self.nit;
+        self.faccon = self.faccon.max(f64::EPSILON).powf(0.8);
+        self.theta = self.s.thet.abs();
+        let mut newt: u32 = 0;
+        let mut dynold = 0.0f64;
+        let mut thqold = 0.0f64;
+        let shifts = (self.k.u1 / h, self.k.alph / h, self.k.beta / h);
+        loop {
+            if newt >= nit {
+                return Ok(Newton::Rejected(self.reject_newton(sys, 0.5 * h)));
+            }
+            if !self.evaluate_stages(sys, h)? {
+                return Ok(Newton::Rejected(self.reject_newton(sys, 0.5 * h)));
+            }
+            let dyno = self.newton_increment(sys, shifts);
+            newt += 1;
+            if !dyno.is_finite() {
+                return Ok(Newton::Rejected(self.reject_newton(sys, 0.5 * h)));
+            }
+            if let Some(fac) = self.contraction_check(newt, dyno, dynold, &mut thqold) {
+                return Ok(Newton::Rejected(self.reject_newton(sys, fac * h)));
+            }
+            dynold = dyno.max(f64::EPSILON);
+            self.apply_increment();
+            if self.faccon * dyno <= self.fnewt {
+                return Ok(Newton::Converged { iterations: newt });
+            }
+        }
+    }
+
+    /// f at the three stages `y + z_s`, times `t + c_s·h`, into `fz`; false when a value is not
+    /// finite.
+    fn evaluate_stages(
+        &mut self,
+        sys: &mut SystemHandle<'_>,
+        h: f64,
+    ) -> Result<bool, IntegratorError> {
+        let cs = [self.k.c1, self.k.c2, 1.0];
+        for s in 0..3 {
+            for i in 0..self.n {
+                self.ys[i] = self.y[i] + self.z[s][i];
+            }
+            sys.rhs(self.t + cs[s] * h, &self.ys, &mut self.fz[s])?;
+        }
+        Ok(!self.fz.iter().any(|f| f.iter().any(|x| !x.is_finite())))
+    }
+
+    /// One Newton increment of the transformed stages into `r`: the residual
+    /// `T⁻¹f(z) − Λ/h·w` (with `(fac1, alphn, betan) = (γ̂, α̂, β̂)/h`) solved with the real and
+    /// complex iteration matrices. Returns its scaled RMS norm.
+    fn newton_increment(
+        &mut self,
+        sys: &mut SystemHandle<'_>,
+        (fac1, alphn, betan): (f64, f64, f64),
+    ) -> f64 {
+        let n = self.n;
+        for i in 0..n {
+            let (f1, f2, f3) = (self.fz[0][i], self.fz[1][i], self.fz[2][i]);
+            let a1 = TI[0][0] * f1 + TI[0][1] * f2 + TI[0][2] * f3;
+            let a2 = TI[1][0] * f1 + TI[1][1] * f2 + TI[1][2] * f3;
+            let a3 = TI[2][0] * f1 + TI[2][1] * f2 + TI[2][2] * f3;
+            let (w1, w2, w3) = (self.w[0][i], self.w[1][i], self.w[2][i]);
+            self.r[0][i] = a1 - fac1 * w1;
+            self.r[1][i] = a2 - alphn * w2 + betan * w3;
+            self.r[2][i] = a3 - betan * w2 - alphn * w3;
+        }
+        sys.stats.linear_solves += 2;
+        self.lin.solve_real(&mut self.r[0]);
+        let [_, r1, r2] = &mut self.r;
+        self.lin.solve_complex(r1, r2);
+        sys.stats.newton_iterations += 1;
+        let mut s = 0.0;
+        for r in &self.r {
+            for i in 0..n {
+                let q = r[i] / self.scal[i];
+                s += q * q;
+            }
+        }
+        (s / (3 * n.max(1)) as f64).sqrt()
+    }
+
+    /// The contraction rate θ after iteration `newt` (increment norm `dyno`, previous
+    /// `dynold`, previous rate in `thqold`) and the convergence factor `faccon`; from the second
+    /// iteration on (and before the last), `Some(factor)` of the step size to retry with when
+    /// the iteration diverges (θ ≥ 0.99) or would not converge within `nit` iterations.
+    fn contraction_check(
+        &mut self,
+        newt: u32,
+        dyno: f64,
+        dynold: f64,
+        thqold: &mut f64,
+    ) -> Option<f64> {
+        let nit = self.nit;
+        if !(newt > 1 && newt < nit) {
+            return None;
+        }
+        let thq = dyno / dynold;
+        self.theta = if newt == 2 {
+            thq
+        } else {
+            (thq * *thqold).sqrt()
+        };
+        *thqold = thq;
+        if self.theta < 0.99 {
+            self.faccon = self.theta / (1.0 - self.theta);
+            let left = (nit - 1 - newt) as i32;
+            let dyth = self.faccon * dyno * self.theta.powi(left) / self.fnewt;
+            if dyth >= 1.0 {
+                let qnewt = dyth.clamp(1e-4, 20.0);
+                return Some(0.8 * qnewt.powf(-1.0 / (4.0 + left as f64)));
+            }
+            None
+        } else {
+            Some(0.5)
+        }
+    }
+
+    /// `w += r` and the stage increments `z = T·w`.
+    fn apply_increment(&mut self) {
+        for i in 0..self.n {
+            self.w[0][i] += self.r[0][i];
+            self.w[1][i] += self.r[1][i];
+            self.w[2][i] += self.r[2][i];
+            let (w1, w2, w3) = (self.w[0][i], self.w[1][i], self.w[2][i]);
+            for s in 0..3 {
+                self.z[s][i] = T[s][0] * w1 + T[s][1] * w2 + T[s][2] * w3;
+            }
+        }
+    }
+
+    /// The scaled norm of the embedded error estimate `(γ̂/h·I − J)⁻¹(f0 + Σ_s e_s/h·z_s)`
+    /// (at least 1e-10; infinite when not finite), refined by one more evaluation of f on the
+    /// first step and after a rejection when it is ≥ 1.
+    fn error_estimate(
+        &mut self,
+        sys: &mut SystemHandle<'_>,
+        h: f64,
+    ) -> Result<f64, IntegratorError> {
+        let n = self.n;
+        let k = self.k;
+        let hee = [k.dd[0] / h, k.dd[1] / h, k.dd[2] / h];
+        for i in 0..n {
+            self.ftmp[i] = hee[0] * self.z[0][i] + hee[1] * self.z[1][i] + hee[2] * self.z[2][i];
+            self.tmp[i] = self.ftmp[i] + self.f0[i];
+        }
+        let mut tmp = std::mem::replace(&mut self.tmp, DVector::zeros(0));
+        sys.stats.linear_solves += 1;
+        self.lin.solve_real(&mut tmp);
+        let mut err = self.scaled_norm(&tmp).max(1e-10);
+        if err >= 1.0 && (self.first || self.reject) {
+            for i in 0..n {
+                self.ys[i] = self.y[i] + tmp[i];
+            }
+            sys.rhs(self.t, &self.ys, &mut self.fz[0])?;
+            for i in 0..n {
+                tmp[i] = self.fz[0][i] + self.ftmp[i];
+            }
+            sys.stats.linear_solves += 1;
+            self.lin.solve_real(&mut tmp);
+            err = self.scaled_norm(&tmp).max(1e-10);
+        }
+        self.tmp = tmp;
+        if !err.is_finite() {
+            err = f64::INFINITY;
+        }
+        Ok(err)
+    }
+
+    /// The step-size ratio `quot = h/h_new` from the error norm `err` (with the safety factor
+    /// reduced for many Newton iterations `newt`, clamped to [fac_r, fac_l]) and `h_new`.
+    fn step_size_ratio(&self, h: f64, newt: u32, err: f64) -> (f64, f64) {
+        let safe = self.s.safety;
+        let cfac = safe * (1.0 + 2.0 * self.nit as f64);
+        let fac = safe.min(cfac / (newt as f64 + 2.0 * self.nit as f64));
+        let quot = self.s.fac_r.max(self.s.fac_l.min(err.powf(0.25) / fac));
+        (quot, h / quot)
+    }
+
+    /// Accept the step: `h_new` (from `quot`) corrected by Gustafsson's predictive controller,
+    /// the state and the dense output advanced, f at the new point; the suggested next step is
+    /// `h` itself (keeping the factorizations) when the Newton contraction was fast and the
+    /// ratio is within [quot1, quot2].
+    fn accept(
+        &mut self,
+        sys: &mut SystemHandle<'_>,
+        step: Step,
+        err: f64,
+        mut quot: f64,
+        mut hnew: f64,
+    ) -> Result<StepOutcome, IntegratorError> {
+        let h = step.h;
+        let safe = self.s.safety;
+        if self.s.predictive && !self.first && self.hacc > 0.0 {
+            let facgus = (self.hacc / h) * (err * err / self.erracc).powf(0.25) / safe;
+            let facgus = facgus.clamp(self.s.fac_r, self.s.fac_l);
+            quot = quot.max(facgus);
+            hnew = h / quot;
+        }
+        self.hacc = h;
+        self.erracc = err.max(1e-2);
+        self.first = false;
+        self.advance_collocation();
+        self.t_prev = self.t;
+        self.t = step.t_end;
+        self.h_old = h;
+        if crate::integrator::first_non_finite(&self.y).is_none() {
+            sys.rhs(self.t, &self.y, &mut self.f0)?;
+        }
+        if self.reject {
+            hnew = hnew.min(h);
+        }
+        self.reject = false;
+        let qt = hnew / h;
+        let suggested = if self.theta <= self.s.thet && qt >= self.s.quot1 && qt <= self.s.quot2 {
+            h
+        } else {
+            if self.theta > self.s.thet {
+                self.jac_valid = false;
+            }
+            hnew
+        };
+        self.caljac = false;
+        Ok(StepOutcome::accepted(Some(err), Some(suggested)))
+    }
+
+    /// `y += z_3` (the solution at the step end) and the coefficients of the collocation
+    /// polynomial through the stages (the dense output, and the next step's starting values).
+    fn advance_collocation(&mut self) {
+        let k = self.k;
+        let (c1, c2) = (k.c1, k.c2);
+        for i in 0..self.n {
+            let (z1, z2, z3) = (self.z[0][i], self.z[1][i], self.z[2][i]);
+            self.y[i] += z3;
+            let c1c = (z2 - z3) / k.c2m1;
+            let ak = (z1 - z2) / k.c1mc2;
+            let acont3 = (ak - z1 / c1) / c2;
+            let c2c = (ak - c1c) / k.c1m1;
+            self.cont[0][i] = self.y[i];
+            self.cont[1][i] = c1c;
+            self.cont[2][i] = c2c;
+            self.cont[3][i] = c2c - acont3;
+        }
+    }
 }
 
 impl Integrator for Radau5 {
@@ -471,211 +785,25 @@ impl Integrator for Radau5 {
         sys: &mut SystemHandle<'_>,
         step: Step,
     ) -> Result<StepOutcome, IntegratorError> {
-        let n = self.n;
         let h = step.h;
-        let k = self.k;
-        let (c1, c2) = (k.c1, k.c2);
-        for i in 0..n {
-            self.scal[i] = self.atol[i] + self.rtol * self.y[i].abs();
+        self.update_scale();
+        if !self.prepare_linear_systems(sys, h)? {
+            self.reject = true;
+            return Ok(StepOutcome::rejected(
+                RejectReason::SingularMatrix,
+                None,
+                Some(0.5 * h),
+            ));
         }
-        if !self.jac_valid {
-            sys.jacobian(self.t, &self.y, Some(&self.f0), &mut self.jac)?;
-            self.jac_valid = true;
-            self.caljac = true;
-            self.lu_valid = false;
-        }
-        if (!self.lu_valid || self.lu_h != h) && !self.factor(sys, h) {
-            {
-                self.reject = true;
-                return Ok(StepOutcome::rejected(
-                    RejectReason::SingularMatrix,
-                    None,
-                    Some(0.5 * h),
-                ));
-            }
-        }
-        let fac1 = k.u1 / h;
-        let alphn = k.alph / h;
-        let betan = k.beta / h;
-        // Starting values.
-        if self.first || self.h_old == 0.0 {
-            for i in 0..3 {
-                self.z[i].fill(0.0);
-                self.w[i].fill(0.0);
-            }
-        } else {
-            let c3q = h / self.h_old;
-            let cq = [c1 * c3q, c2 * c3q, c3q];
-            for i in 0..n {
-                let (a1, a2, a3) = (self.cont[1][i], self.cont[2][i], self.cont[3][i]);
-                for s in 0..3 {
-                    self.z[s][i] = cq[s] * (a1 + (cq[s] - k.c2m1) * (a2 + (cq[s] - k.c1m1) * a3));
-                }
-                let (z1, z2, z3) = (self.z[0][i], self.z[1][i], self.z[2][i]);
-                for s in 0..3 {
-                    self.w[s][i] = TI[s][0] * z1 + TI[s][1] * z2 + TI[s][2] * z3;
-                }
-            }
-        }
-        // Simplified Newton iteration.
-        let nit = self.nit;
-        self.faccon = self.faccon.max(f64::EPSILON).powf(0.8);
-        self.theta = self.s.thet.abs();
-        let mut newt: u32 = 0;
-        let mut dynold = 0.0f64;
-        let mut thqold = 0.0f64;
-        let cs = [c1, c2, 1.0];
-        loop {
-            if newt >= nit {
-                return Ok(self.reject_newton(sys, 0.5 * h));
-            }
-            for s in 0..3 {
-                for i in 0..n {
-                    self.ys[i] = self.y[i] + self.z[s][i];
-                }
-                sys.rhs(self.t + cs[s] * h, &self.ys, &mut self.fz[s])?;
-            }
-            if self.fz.iter().any(|f| f.iter().any(|x| !x.is_finite())) {
-                return Ok(self.reject_newton(sys, 0.5 * h));
-            }
-            for i in 0..n {
-                let (f1, f2, f3) = (self.fz[0][i], self.fz[1][i], self.fz[2][i]);
-                let a1 = TI[0][0] * f1 + TI[0][1] * f2 + TI[0][2] * f3;
-                let a2 = TI[1][0] * f1 + TI[1][1] * f2 + TI[1][2] * f3;
-                let a3 = TI[2][0] * f1 + TI[2][1] * f2 + TI[2][2] * f3;
-                let (w1, w2, w3) = (self.w[0][i], self.w[1][i], self.w[2][i]);
-                self.r[0][i] = a1 - fac1 * w1;
-                self.r[1][i] = a2 - alphn * w2 + betan * w3;
-                self.r[2][i] = a3 - betan * w2 - alphn * w3;
-            }
-            sys.stats.linear_solves += 2;
-            self.lin.solve_real(&mut self.r[0]);
-            let [_, r1, r2] = &mut self.r;
-            self.lin.solve_complex(r1, r2);
-            sys.stats.newton_iterations += 1;
-            newt += 1;
-            let mut s = 0.0;
-            for r in &self.r {
-                for i in 0..n {
-                    let q = r[i] / self.scal[i];
-                    s += q * q;
-                }
-            }
-            let dyno = (s / (3 * n.max(1)) as f64).sqrt();
-            if !dyno.is_finite() {
-                return Ok(self.reject_newton(sys, 0.5 * h));
-            }
-            if newt > 1 && newt < nit {
-                let thq = dyno / dynold;
-                self.theta = if newt == 2 {
-                    thq
-                } else {
-                    (thq * thqold).sqrt()
-                };
-                thqold = thq;
-                if self.theta < 0.99 {
-                    self.faccon = self.theta / (1.0 - self.theta);
-                    let left = (nit - 1 - newt) as i32;
-                    let dyth = self.faccon * dyno * self.theta.powi(left) / self.fnewt;
-                    if dyth >= 1.0 {
-                        let qnewt = dyth.clamp(1e-4, 20.0);
-                        let hhfac = 0.8 * qnewt.powf(-1.0 / (4.0 + left as f64));
-                        return Ok(self.reject_newton(sys, hhfac * h));
-                    }
-                } else {
-                    return Ok(self.reject_newton(sys, 0.5 * h));
-                }
-            }
-            dynold = dyno.max(f64::EPSILON);
-            for i in 0..n {
-                self.w[0][i] += self.r[0][i];
-                self.w[1][i] += self.r[1][i];
-                self.w[2][i] += self.r[2][i];
-                let (w1, w2, w3) = (self.w[0][i], self.w[1][i], self.w[2][i]);
-                for s in 0..3 {
-                    self.z[s][i] = T[s][0] * w1 + T[s][1] * w2 + T[s][2] * w3;
-                }
-            }
-            if self.faccon * dyno <= self.fnewt {
-                break;
-            }
-        }
-        // Error estimate.
-        let hee = [k.dd[0] / h, k.dd[1] / h, k.dd[2] / h];
-        for i in 0..n {
-            self.ftmp[i] = hee[0] * self.z[0][i] + hee[1] * self.z[1][i] + hee[2] * self.z[2][i];
-            self.tmp[i] = self.ftmp[i] + self.f0[i];
-        }
-        let mut tmp = std::mem::replace(&mut self.tmp, DVector::zeros(0));
-        sys.stats.linear_solves += 1;
-        self.lin.solve_real(&mut tmp);
-        let mut err = self.scaled_norm(&tmp).max(1e-10);
-        if err >= 1.0 && (self.first || self.reject) {
-            for i in 0..n {
-                self.ys[i] = self.y[i] + tmp[i];
-            }
-            sys.rhs(self.t, &self.ys, &mut self.fz[0])?;
-            for i in 0..n {
-                tmp[i] = self.fz[0][i] + self.ftmp[i];
-            }
-            sys.stats.linear_solves += 1;
-            self.lin.solve_real(&mut tmp);
-            err = self.scaled_norm(&tmp).max(1e-10);
-        }
-        self.tmp = tmp;
-        if !err.is_finite() {
-            err = f64::INFINITY;
-        }
-        // Step-size selection.
-        let safe = self.s.safety;
-        let cfac = safe * (1.0 + 2.0 * nit as f64);
-        let fac = safe.min(cfac / (newt as f64 + 2.0 * nit as f64));
-        let mut quot = self.s.fac_r.max(self.s.fac_l.min(err.powf(0.25) / fac));
-        let mut hnew = h / quot;
+        self.starting_values(h);
+        let newt = match self.newton(sys, h)? {
+            Newton::Converged { iterations } => iterations,
+            Newton::Rejected(outcome) => return Ok(outcome),
+        };
+        let err = self.error_estimate(sys, h)?;
+        let (quot, hnew) = self.step_size_ratio(h, newt, err);
         if err < 1.0 || self.accept_all {
-            if self.s.predictive && !self.first && self.hacc > 0.0 {
-                let facgus = (self.hacc / h) * (err * err / self.erracc).powf(0.25) / safe;
-                let facgus = facgus.clamp(self.s.fac_r, self.s.fac_l);
-                quot = quot.max(facgus);
-                hnew = h / quot;
-            }
-            self.hacc = h;
-            self.erracc = err.max(1e-2);
-            self.first = false;
-            for i in 0..n {
-                let (z1, z2, z3) = (self.z[0][i], self.z[1][i], self.z[2][i]);
-                self.y[i] += z3;
-                let c1c = (z2 - z3) / k.c2m1;
-                let ak = (z1 - z2) / k.c1mc2;
-                let acont3 = (ak - z1 / c1) / c2;
-                let c2c = (ak - c1c) / k.c1m1;
-                self.cont[0][i] = self.y[i];
-                self.cont[1][i] = c1c;
-                self.cont[2][i] = c2c;
-                self.cont[3][i] = c2c - acont3;
-            }
-            self.t_prev = self.t;
-            self.t = step.t_end;
-            self.h_old = h;
-            if crate::integrator::first_non_finite(&self.y).is_none() {
-                sys.rhs(self.t, &self.y, &mut self.f0)?;
-            }
-            if self.reject {
-                hnew = hnew.min(h);
-            }
-            self.reject = false;
-            let qt = hnew / h;
-            let suggested = if self.theta <= self.s.thet && qt >= self.s.quot1 && qt <= self.s.quot2
-            {
-                h
-            } else {
-                if self.theta > self.s.thet {
-                    self.jac_valid = false;
-                }
-                hnew
-            };
-            self.caljac = false;
-            Ok(StepOutcome::accepted(Some(err), Some(suggested)))
+            self.accept(sys, step, err, quot, hnew)
         } else {
             let suggested = if self.first { 0.1 * h } else { hnew };
             self.reject = true;
