@@ -19,6 +19,7 @@ use std::collections::HashMap;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use flexkane::collision::{CollisionEnv, CollisionOptions, CollisionWorld};
+use flexkane::io::geometry_model;
 use flexkane::model::Beam;
 use nalgebra::{DVector, Isometry3};
 
@@ -71,7 +72,14 @@ fn bench(c: &mut Criterion) {
             exact_distances: exact,
             ..Default::default()
         };
-        let mut world = CollisionWorld::new(model, &robot, &env, &support::resolver, opts).unwrap();
+        let mut world = CollisionWorld::new(
+            model,
+            &geometry_model(&robot),
+            &env,
+            &support::resolver,
+            opts,
+        )
+        .unwrap();
         let configs = path(model, 64);
         let mut k = 0;
         group.bench_function(BenchmarkId::new(label, world.n_shapes()), |b| {

@@ -24,6 +24,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use flexkane::collision::*;
+use flexkane::io::geometry_model;
 use flexkane::model::{Beam, Model};
 use nalgebra::{DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use support::*;
@@ -53,7 +54,7 @@ fn world(model: &Model, robot: &urdf_rs::Robot, env: &CollisionEnv, exact: bool)
         exact_distances: exact,
         ..Default::default()
     };
-    CollisionWorld::new(model, robot, env, &resolver, options).unwrap()
+    CollisionWorld::new(model, &geometry_model(robot), env, &resolver, options).unwrap()
 }
 
 fn generic_pose() -> Isometry3<f64> {
@@ -481,8 +482,14 @@ fn adjacent_pairs_are_checked_on_request() {
         exclude_adjacent: false,
         ..Default::default()
     };
-    let mut w =
-        CollisionWorld::new(&model, &robot, &CollisionEnv::default(), &resolver, opts).unwrap();
+    let mut w = CollisionWorld::new(
+        &model,
+        &geometry_model(&robot),
+        &CollisionEnv::default(),
+        &resolver,
+        opts,
+    )
+    .unwrap();
     let q = state(&model, &[]);
     let r = w.check(&body_poses(&model, &q), &q);
     let p = r.pair("base_link", "shoulder_link").unwrap();
@@ -530,9 +537,15 @@ fn allowed_pair_with_unknown_name_suggests() {
     let env =
         CollisionEnv::from_yaml_str("allowed_pairs: [[base_lnk, tool0]]", Path::new("env.yaml"))
             .unwrap();
-    let err = CollisionWorld::new(&model, &robot, &env, &resolver, CollisionOptions::default())
-        .err()
-        .unwrap();
+    let err = CollisionWorld::new(
+        &model,
+        &geometry_model(&robot),
+        &env,
+        &resolver,
+        CollisionOptions::default(),
+    )
+    .err()
+    .unwrap();
     let msg = err.to_string();
     assert!(
         msg.contains("allowed_pairs[0]")
@@ -680,7 +693,7 @@ fn missing_or_unreadable_mesh_names_file_and_link() {
         let (model, robot) = one_mesh_robot(file);
         let err = CollisionWorld::new(
             &model,
-            &robot,
+            &geometry_model(&robot),
             &CollisionEnv::default(),
             &resolver,
             CollisionOptions::default(),
@@ -697,7 +710,7 @@ fn missing_or_unreadable_mesh_names_file_and_link() {
     let (model, robot) = one_mesh_robot("package://other/x.stl");
     let err = CollisionWorld::new(
         &model,
-        &robot,
+        &geometry_model(&robot),
         &CollisionEnv::default(),
         &resolver,
         CollisionOptions::default(),
@@ -725,7 +738,14 @@ fn no_meshes_falls_back_to_bounding_boxes() {
         exact_distances: true,
         ..Default::default()
     };
-    let mut w = CollisionWorld::new(&model, &robot, &env, &resolver, opts.clone()).unwrap();
+    let mut w = CollisionWorld::new(
+        &model,
+        &geometry_model(&robot),
+        &env,
+        &resolver,
+        opts.clone(),
+    )
+    .unwrap();
     assert_eq!(w.warnings().len(), 1);
     assert!(
         w.warnings()[0].contains("forearm_link") && w.warnings()[0].contains("bounding box"),
@@ -751,7 +771,14 @@ fn no_meshes_falls_back_to_bounding_boxes() {
     );
     // A missing mesh with no_meshes: a warning, the shape skipped.
     let (model, robot) = one_mesh_robot("package://arm6/meshes/nope.stl");
-    let w = CollisionWorld::new(&model, &robot, &CollisionEnv::default(), &resolver, opts).unwrap();
+    let w = CollisionWorld::new(
+        &model,
+        &geometry_model(&robot),
+        &CollisionEnv::default(),
+        &resolver,
+        opts,
+    )
+    .unwrap();
     assert_eq!(w.n_shapes(), 0);
     assert!(
         w.warnings()[0].contains("nope.stl") && w.warnings()[0].contains("skipped"),
@@ -793,8 +820,14 @@ fn mesh_formats_agree_and_trimesh_mode_works() {
         exact_distances: true,
         ..Default::default()
     };
-    let mut w =
-        CollisionWorld::new(&model, &robot, &CollisionEnv::default(), &resolver, opts).unwrap();
+    let mut w = CollisionWorld::new(
+        &model,
+        &geometry_model(&robot),
+        &CollisionEnv::default(),
+        &resolver,
+        opts,
+    )
+    .unwrap();
     let q = state(&model, &[]);
     let r = w.check(&body_poses(&model, &q), &q);
     close(
@@ -851,10 +884,16 @@ fn environment_yaml_errors_are_clear() {
         ),
     ] {
         let env = CollisionEnv::from_yaml_str(yaml, &data_dir().join("cell.yaml")).unwrap();
-        let err = CollisionWorld::new(&model, &robot, &env, &resolver, CollisionOptions::default())
-            .err()
-            .unwrap()
-            .to_string();
+        let err = CollisionWorld::new(
+            &model,
+            &geometry_model(&robot),
+            &env,
+            &resolver,
+            CollisionOptions::default(),
+        )
+        .err()
+        .unwrap()
+        .to_string();
         assert!(err.contains(needle), "{err}");
     }
 }

@@ -51,7 +51,7 @@ fn ur5_world(robot: &LoadedRobot, env: &CollisionEnv) -> CollisionWorld {
         exact_distances: true,
         ..CollisionOptions::default()
     };
-    CollisionWorld::new(&robot.model, &robot.urdf, env, &resolve, opts).expect("world")
+    CollisionWorld::new(&robot.model, &robot.geometry, env, &resolve, opts).expect("world")
 }
 
 fn check<'w>(

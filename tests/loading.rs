@@ -429,10 +429,21 @@ fn package_meshes_resolve_through_package_paths() {
     };
     let r = load_robot(&urdf, &with_path).unwrap();
     assert!(r.warnings.is_empty());
-    assert_eq!(
-        r.urdf.links.len(),
-        2,
-        "urdf-rs parse kept for collision geometry"
+    // The links' geometry is read once, with the model: both mesh elements, by their URIs.
+    assert_eq!(r.geometry.links.len(), 2);
+    let uris: Vec<&str> = r
+        .geometry
+        .objects
+        .iter()
+        .filter_map(|o| match &o.shape {
+            flexkane::model::Shape::Mesh { uri, .. } => Some(uri.as_str()),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        uris.contains(&"package://my_robot/meshes/part.stl")
+            && uris.contains(&"local_meshes/local.stl"),
+        "{uris:?}"
     );
 
     // The CLI takes --package-path: without it a warning, with it none.
@@ -787,18 +798,20 @@ fn ur5_dh_matches_the_published_table() {
 #[test]
 fn quaternion_origins_of_urdf_1_1() {
     // quat_xyzw (0, 0, sin 45°, cos 45°) is a quarter turn about z, as rpy (0, 0, π/2); urdf-rs,
-    // parsing the same file independently, converts it to that rpy.
+    // parsing the same file independently for the links' geometry, converts it to that rpy.
     let s = std::f64::consts::FRAC_1_SQRT_2;
     let text = format!(
-        r#"<robot name="q" version="1.1"><link name="a"/><link name="b"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+        r#"<robot name="q" version="1.1"><link name="a"/><link name="b"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial><visual><origin xyz="0 0 0" quat_xyzw="0 0 {s} {s}"/><geometry><sphere radius="0.1"/></geometry></visual></link>
 <joint name="j" type="revolute"><origin xyz="1 0 0" quat_xyzw="0 0 {s} {s}"/><parent link="a"/><child link="b"/><axis xyz="1 0 0"/><limit effort="1" velocity="1"/></joint></robot>"#
     );
     let r = load(&write_tmp("quat.urdf", &text), None);
     let o = r.model.bodies[1].joint.as_ref().unwrap().origin;
     let want = UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_2);
     assert_relative_eq!(o.rotation.angle_to(&want), 0.0, epsilon = 1e-15);
-    let rpy = r.urdf.joints[0].origin.rpy;
-    assert_relative_eq!(rpy[2], std::f64::consts::FRAC_PI_2, epsilon = 1e-12);
+    let visual = &r.geometry.objects[0];
+    assert_eq!(visual.role, flexkane::model::GeometryRole::Visual);
+    assert_relative_eq!(visual.origin.rotation.angle_to(&want), 0.0, epsilon = 1e-12);
+
     // Both given: an error naming the attribute.
     let both = write_tmp(
         "quat2.urdf",

@@ -633,7 +633,8 @@ impl OdeSystem for PositiveOnly {
 fn a_trial_stage_the_system_refuses_is_a_rejected_step_not_a_failure() {
     // An initial step of 5 puts dopri5's stages at negative y; the driver must shrink the step
     // and go on to the closed form, and a fixed-step run must still report the error.
-    for method in [Method::Dopri5] {
+    {
+        let method = Method::Dopri5;
         let mut cfg = config(method, 1e-8, 1e-10);
         cfg.common.initial_step = Some(5.0);
         let mut sys = PositiveOnly { refused: 0 };

@@ -27,7 +27,7 @@ use super::error::CollisionError;
 use super::mesh::{load_mesh, TriangleMesh};
 use super::parry_boundary::convex_hull;
 use super::{CollisionOptions, MeshMode};
-use crate::model::{BeamModes, Model};
+use crate::model::{BeamModes, GeometryModel, GeometryRole, Model, Shape};
 
 /// A shape in its own frame \[m\]. Cylinders and capsules run along their local z axis (as URDF).
 #[derive(Clone, Debug, PartialEq)]
@@ -149,32 +149,22 @@ fn check_positive(owner: &str, what: &str, v: f64) -> Result<(), CollisionError>
     }
 }
 
-fn urdf_pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
-        UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
-    )
-}
-
 /// Box, sphere, cylinder or capsule from validated dimensions.
-pub(crate) fn primitive(
-    owner: &str,
-    g: &urdf_rs::Geometry,
-) -> Result<Option<ShapeSpec>, CollisionError> {
+pub(crate) fn primitive(owner: &str, g: &Shape) -> Result<Option<ShapeSpec>, CollisionError> {
     Ok(Some(match g {
-        urdf_rs::Geometry::Box { size } => {
+        Shape::Box { size } => {
             for (i, s) in size.iter().enumerate() {
                 check_positive(owner, &format!("box size[{i}]"), *s)?;
             }
             ShapeSpec::Box {
-                half_extents: Vector3::new(size[0], size[1], size[2]) * 0.5,
+                half_extents: size * 0.5,
             }
         }
-        urdf_rs::Geometry::Sphere { radius } => {
+        Shape::Sphere { radius } => {
             check_positive(owner, "sphere radius", *radius)?;
             ShapeSpec::Sphere { radius: *radius }
         }
-        urdf_rs::Geometry::Cylinder { radius, length } => {
+        Shape::Cylinder { radius, length } => {
             check_positive(owner, "cylinder radius", *radius)?;
             check_positive(owner, "cylinder length", *length)?;
             ShapeSpec::Cylinder {
@@ -182,7 +172,7 @@ pub(crate) fn primitive(
                 half_length: 0.5 * length,
             }
         }
-        urdf_rs::Geometry::Capsule { radius, length } => {
+        Shape::Capsule { radius, length } => {
             check_positive(owner, "capsule radius", *radius)?;
             check_positive(owner, "capsule length", *length)?;
             ShapeSpec::Capsule {
@@ -190,7 +180,7 @@ pub(crate) fn primitive(
                 half_length: 0.5 * length,
             }
         }
-        urdf_rs::Geometry::Mesh { .. } => return Ok(None),
+        Shape::Mesh { .. } => return Ok(None),
     }))
 }
 
@@ -274,52 +264,50 @@ pub(crate) fn mesh_shape(
     Ok(MeshOutcome::Shape(spec, Isometry3::identity()))
 }
 
-/// Read every link's `<collision>` elements into body-frame pieces (flexible links segmented).
-pub(crate) fn links_from_urdf(
+/// Every link's `<collision>` elements (from the loader's [`GeometryModel`]) as body-frame
+/// pieces (flexible links segmented), in the order of the URDF's links.
+pub(crate) fn links_from_geometry(
     model: &Model,
-    urdf: &urdf_rs::Robot,
+    geometry: &GeometryModel,
     resolve: &dyn Fn(&str) -> Result<PathBuf, String>,
     options: &CollisionOptions,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<LinkGeometry>, CollisionError> {
     let mut out = Vec::new();
-    for link in &urdf.links {
-        if link.collision.is_empty() {
+    for link in &geometry.links {
+        let mut elements = geometry.of_link(link, GeometryRole::Collision).peekable();
+        if elements.peek().is_none() {
             continue;
         }
-        let owner = format!("link \"{}\"", link.name);
-        let body =
-            model
-                .body_of_link(&link.name)
-                .ok_or_else(|| CollisionError::InvalidGeometry {
-                    owner: owner.clone(),
-                    message: "the link is not part of the model".into(),
-                })?;
+        let owner = format!("link \"{link}\"");
+        let body = model
+            .body_of_link(link)
+            .ok_or_else(|| CollisionError::InvalidGeometry {
+                owner: owner.clone(),
+                message: "the link is not part of the model".into(),
+            })?;
         let b = &model.bodies[body];
         let link_pose = b
             .links
             .iter()
-            .find(|(n, _)| n == &link.name)
+            .find(|(n, _)| n == link)
             .map(|(_, p)| *p)
             .unwrap_or_default();
         let mut pieces = Vec::new();
-        for c in &link.collision {
-            let origin = link_pose * urdf_pose(&c.origin);
-            let (spec, pose) = match primitive(&owner, &c.geometry)? {
+        for c in elements {
+            let origin = link_pose * c.origin;
+            let (spec, pose) = match primitive(&owner, &c.shape)? {
                 Some(s) => (s, origin),
                 None => {
-                    let urdf_rs::Geometry::Mesh { filename, scale } = &c.geometry else {
+                    let Shape::Mesh { uri, scale } = &c.shape else {
                         continue;
                     };
-                    let path =
-                        resolve(filename).map_err(|reason| CollisionError::MeshUnresolved {
-                            owner: owner.clone(),
-                            uri: filename.clone(),
-                            reason,
-                        })?;
-                    let scale = scale
-                        .map(|s| Vector3::new(s[0], s[1], s[2]))
-                        .unwrap_or(Vector3::repeat(1.0));
+                    let path = resolve(uri).map_err(|reason| CollisionError::MeshUnresolved {
+                        owner: owner.clone(),
+                        uri: uri.clone(),
+                        reason,
+                    })?;
+                    let scale = scale.unwrap_or(Vector3::repeat(1.0));
                     let convex = options.robot_meshes == MeshMode::ConvexHull;
                     match mesh_shape(&owner, path, scale, convex, options.no_meshes, warnings)? {
                         MeshOutcome::Shape(s, p) => (s, origin * p),
@@ -345,7 +333,7 @@ pub(crate) fn links_from_urdf(
         }
         if !pieces.is_empty() {
             out.push(LinkGeometry {
-                name: Arc::from(link.name.as_str()),
+                name: Arc::from(link.as_str()),
                 body,
                 pieces,
             });

@@ -14,7 +14,7 @@ use super::{
     CollisionEnv, CollisionError, CollisionOptions, CollisionReport, Contact, ObstacleShape,
     PairDistance, PairKind,
 };
-use crate::model::Model;
+use crate::model::{GeometryModel, Model, Shape};
 
 /// A shape of the world: which object owns it and how it is placed.
 #[derive(Clone, Debug)]
@@ -65,7 +65,7 @@ impl CollisionWorld {
     /// Build the collision world.
     ///
     /// - `model`: the robot (bodies after fixed-joint merging; flexible bodies carry modes).
-    /// - `urdf`: the parsed URDF the model came from (for `<collision>` elements).
+    /// - `geometry`: the links' `<collision>` elements, as the loader read them with the model.
     /// - `env`: obstacles and allowed pairs.
     /// - `resolve`: maps a URDF mesh URI (`package://…`, relative, `file://…`) to a path.
     ///
@@ -73,106 +73,31 @@ impl CollisionWorld {
     /// pair naming something unknown, a duplicate obstacle name, options out of range.
     pub fn new(
         model: &Model,
-        urdf: &urdf_rs::Robot,
+        geometry: &GeometryModel,
         env: &CollisionEnv,
         resolve: &dyn Fn(&str) -> Result<PathBuf, String>,
         options: CollisionOptions,
     ) -> Result<Self, CollisionError> {
-        if !(options.margin >= 0.0 && options.margin.is_finite()) {
-            return Err(CollisionError::InvalidOption {
-                option: "margin",
-                message: format!(
-                    "must be non-negative and finite [m], got {}",
-                    options.margin
-                ),
-            });
-        }
-        if options.flex_segments == 0 || options.flex_segments > 1000 {
-            return Err(CollisionError::InvalidOption {
-                option: "flex_segments",
-                message: format!("must be between 1 and 1000, got {}", options.flex_segments),
-            });
-        }
+        check_options(&options)?;
         let mut warnings = Vec::new();
-        let links = geometry::links_from_urdf(model, urdf, resolve, &options, &mut warnings)?;
+        let links =
+            geometry::links_from_geometry(model, geometry, resolve, &options, &mut warnings)?;
         let mut names: Vec<Arc<str>> = links.iter().map(|l| l.name.clone()).collect();
         let n_links = links.len();
         let mut object_pieces: Vec<(Option<usize>, Vec<Piece>)> = links
             .into_iter()
             .map(|LinkGeometry { body, pieces, .. }| (Some(body), pieces))
             .collect();
-
-        // Obstacles.
-        for ob in &env.obstacles {
-            let owner = format!("obstacle \"{}\"", ob.name);
-            if let Some(l) = urdf.links.iter().find(|l| l.name == ob.name) {
-                return Err(CollisionError::DuplicateName {
-                    name: ob.name.clone(),
-                    other: format!("link \"{}\"", l.name),
-                });
-            }
-            if names[n_links..].iter().any(|n| **n == *ob.name) {
-                return Err(CollisionError::DuplicateName {
-                    name: ob.name.clone(),
-                    other: "another obstacle".into(),
-                });
-            }
-            let pose = ob.pose.isometry();
-            if !(ob
-                .pose
-                .xyz
-                .iter()
-                .chain(&ob.pose.rpy)
-                .all(|v| v.is_finite()))
-            {
-                return Err(CollisionError::InvalidGeometry {
-                    owner,
-                    message: "pose values must be finite".into(),
-                });
-            }
-            let (spec, local) = obstacle_shape(
-                &owner,
-                &ob.shape,
-                env.base_dir.as_deref(),
-                resolve,
-                &options,
-                &mut warnings,
-            )?;
-            names.push(Arc::from(ob.name.as_str()));
-            let pieces = match spec {
-                Some(spec) => vec![Piece {
-                    spec,
-                    placement: Placement::Rigid(pose * local),
-                }],
-                None => Vec::new(),
-            };
-            object_pieces.push((None, pieces));
-        }
-
-        // Shapes.
-        let mut shapes = PosedShapes::default();
-        let mut slots = Vec::new();
-        let mut ranges = Vec::new();
-        for (o, (body, pieces)) in object_pieces.into_iter().enumerate() {
-            let first = slots.len();
-            for p in pieces {
-                shapes
-                    .push(&p.spec)
-                    .map_err(|message| CollisionError::InvalidGeometry {
-                        owner: object_label(&names[o], o < n_links),
-                        message,
-                    })?;
-                slots.push(ShapeSlot {
-                    object: o as u32,
-                    body,
-                    placement: p.placement,
-                });
-            }
-            ranges.push((first, slots.len()));
-        }
+        let obstacles = Obstacles {
+            env,
+            geometry,
+            resolve,
+            options: &options,
+        };
+        obstacles.add(&mut names, &mut object_pieces, &mut warnings)?;
+        let (shapes, slots, ranges) = place_shapes(object_pieces, &names, n_links)?;
 
         // Pairs.
-        let n_obj = names.len();
         let link_body: Vec<usize> = slots
             .iter()
             .filter_map(|s| s.body.map(|b| (s.object, b)))
@@ -180,81 +105,14 @@ impl CollisionWorld {
                 v[o as usize] = b;
                 v
             });
-        let mut allowed = vec![false; n_obj * n_obj];
-        let all_names: Vec<&str> = urdf
-            .links
-            .iter()
-            .map(|l| l.name.as_str())
-            .chain(env.obstacles.iter().map(|o| o.name.as_str()))
-            .collect();
-        let mut allow = |a: &str, b: &str, source: String| -> Result<(), CollisionError> {
-            for n in [a, b] {
-                if !all_names.contains(&n) {
-                    return Err(CollisionError::UnknownName {
-                        source_name: source,
-                        a: a.into(),
-                        b: b.into(),
-                        name: n.into(),
-                        suggestion: suggest(n, all_names.iter().copied()),
-                    });
-                }
-            }
-            // Links without geometry are valid names but have nothing to check.
-            if let (Some(i), Some(j)) = (
-                names.iter().position(|x| **x == *a),
-                names.iter().position(|x| **x == *b),
-            ) {
-                allowed[i * n_obj + j] = true;
-                allowed[j * n_obj + i] = true;
-            }
-            Ok(())
+        let allowed = allowed_matrix(env, geometry, &names)?;
+        let objects = Objects {
+            names: &names,
+            n_links,
+            ranges: &ranges,
+            link_body: &link_body,
         };
-        for (k, [a, b]) in env.allowed_pairs.iter().enumerate() {
-            allow(a, b, format!("allowed_pairs[{k}]"))?;
-        }
-        for (a, b, file) in &env.srdf_pairs {
-            allow(a, b, format!("{}: <disable_collisions>", file.display()))?;
-        }
-        let mut pair_of = vec![NO_PAIR; n_obj * n_obj];
-        let mut pair_objects = Vec::new();
-        let mut pairs = Vec::new();
-        for i in 0..n_links {
-            for j in (i + 1)..n_obj {
-                if allowed[i * n_obj + j]
-                    || ranges[i].0 == ranges[i].1
-                    || ranges[j].0 == ranges[j].1
-                {
-                    continue;
-                }
-                if j < n_links {
-                    let (bi, bj) = (link_body[i], link_body[j]);
-                    if bi == bj {
-                        continue;
-                    }
-                    let adjacent =
-                        model.bodies[bi].parent == Some(bj) || model.bodies[bj].parent == Some(bi);
-                    if options.exclude_adjacent && adjacent {
-                        continue;
-                    }
-                }
-                let p = pair_objects.len() as u32;
-                pair_of[i * n_obj + j] = p;
-                pair_of[j * n_obj + i] = p;
-                pair_objects.push((i as u32, j as u32));
-                pairs.push(PairDistance {
-                    a: names[i].clone(),
-                    b: names[j].clone(),
-                    kind: if j < n_links {
-                        PairKind::SelfCollision
-                    } else {
-                        PairKind::Environment
-                    },
-                    distance: None,
-                    point_a: None,
-                    point_b: None,
-                });
-            }
-        }
+        let (pair_of, pair_objects, pairs) = objects.checked_pairs(model, &options, &allowed);
         // Every shape pair of a checked pair must have a parry query.
         for &(a, b) in &pair_objects {
             for i in ranges[a as usize].0..ranges[a as usize].1 {
@@ -511,6 +369,238 @@ impl CollisionWorld {
     }
 }
 
+/// The options' ranges: a non-negative finite margin, 1…1000 slabs per flexible link.
+fn check_options(options: &CollisionOptions) -> Result<(), CollisionError> {
+    if !(options.margin >= 0.0 && options.margin.is_finite()) {
+        return Err(CollisionError::InvalidOption {
+            option: "margin",
+            message: format!(
+                "must be non-negative and finite [m], got {}",
+                options.margin
+            ),
+        });
+    }
+    if options.flex_segments == 0 || options.flex_segments > 1000 {
+        return Err(CollisionError::InvalidOption {
+            option: "flex_segments",
+            message: format!("must be between 1 and 1000, got {}", options.flex_segments),
+        });
+    }
+    Ok(())
+}
+
+/// What turning the environment's obstacles into objects needs.
+struct Obstacles<'a> {
+    env: &'a CollisionEnv,
+    geometry: &'a GeometryModel,
+    resolve: &'a dyn Fn(&str) -> Result<PathBuf, String>,
+    options: &'a CollisionOptions,
+}
+
+impl Obstacles<'_> {
+    /// Append each obstacle (world-fixed) to `names` and `object_pieces`, after the links:
+    /// its name must differ from every link's and every other obstacle's, its pose be finite.
+    fn add(
+        &self,
+        names: &mut Vec<Arc<str>>,
+        object_pieces: &mut Vec<(Option<usize>, Vec<Piece>)>,
+        warnings: &mut Vec<String>,
+    ) -> Result<(), CollisionError> {
+        let n_links = names.len();
+        for ob in &self.env.obstacles {
+            let owner = format!("obstacle \"{}\"", ob.name);
+            if self.geometry.has_link(&ob.name) {
+                return Err(CollisionError::DuplicateName {
+                    name: ob.name.clone(),
+                    other: format!("link \"{}\"", ob.name),
+                });
+            }
+            if names[n_links..].iter().any(|n| **n == *ob.name) {
+                return Err(CollisionError::DuplicateName {
+                    name: ob.name.clone(),
+                    other: "another obstacle".into(),
+                });
+            }
+            let pose = ob.pose.isometry();
+            if !(ob
+                .pose
+                .xyz
+                .iter()
+                .chain(&ob.pose.rpy)
+                .all(|v| v.is_finite()))
+            {
+                return Err(CollisionError::InvalidGeometry {
+                    owner,
+                    message: "pose values must be finite".into(),
+                });
+            }
+            let (spec, local) = obstacle_shape(
+                &owner,
+                &ob.shape,
+                self.env.base_dir.as_deref(),
+                self.resolve,
+                self.options,
+                warnings,
+            )?;
+            names.push(Arc::from(ob.name.as_str()));
+            let pieces = match spec {
+                Some(spec) => vec![Piece {
+                    spec,
+                    placement: Placement::Rigid(pose * local),
+                }],
+                None => Vec::new(),
+            };
+            object_pieces.push((None, pieces));
+        }
+        Ok(())
+    }
+}
+
+/// The shapes of every object in one posed set: the slots (owner, body, placement) and each
+/// object's range of slots.
+#[allow(clippy::type_complexity)]
+fn place_shapes(
+    object_pieces: Vec<(Option<usize>, Vec<Piece>)>,
+    names: &[Arc<str>],
+    n_links: usize,
+) -> Result<(PosedShapes, Vec<ShapeSlot>, Vec<(usize, usize)>), CollisionError> {
+    let mut shapes = PosedShapes::default();
+    let mut slots = Vec::new();
+    let mut ranges = Vec::new();
+    for (o, (body, pieces)) in object_pieces.into_iter().enumerate() {
+        let first = slots.len();
+        for p in pieces {
+            shapes
+                .push(&p.spec)
+                .map_err(|message| CollisionError::InvalidGeometry {
+                    owner: object_label(&names[o], o < n_links),
+                    message,
+                })?;
+            slots.push(ShapeSlot {
+                object: o as u32,
+                body,
+                placement: p.placement,
+            });
+        }
+        ranges.push((first, slots.len()));
+    }
+    Ok((shapes, slots, ranges))
+}
+
+/// The symmetric object-by-object matrix of the pairs the environment allows (its
+/// `allowed_pairs` and the SRDF's `<disable_collisions>`); every name must be a link of the
+/// robot or an obstacle.
+fn allowed_matrix(
+    env: &CollisionEnv,
+    geometry: &GeometryModel,
+    names: &[Arc<str>],
+) -> Result<Vec<bool>, CollisionError> {
+    let n_obj = names.len();
+    let mut allowed = vec![false; n_obj * n_obj];
+    let all_names: Vec<&str> = geometry
+        .links
+        .iter()
+        .map(String::as_str)
+        .chain(env.obstacles.iter().map(|o| o.name.as_str()))
+        .collect();
+    let mut allow = |a: &str, b: &str, source: String| -> Result<(), CollisionError> {
+        for n in [a, b] {
+            if !all_names.contains(&n) {
+                return Err(CollisionError::UnknownName {
+                    source_name: source,
+                    a: a.into(),
+                    b: b.into(),
+                    name: n.into(),
+                    suggestion: suggest(n, all_names.iter().copied()),
+                });
+            }
+        }
+        // Links without geometry are valid names but have nothing to check.
+        if let (Some(i), Some(j)) = (
+            names.iter().position(|x| **x == *a),
+            names.iter().position(|x| **x == *b),
+        ) {
+            allowed[i * n_obj + j] = true;
+            allowed[j * n_obj + i] = true;
+        }
+        Ok(())
+    };
+    for (k, [a, b]) in env.allowed_pairs.iter().enumerate() {
+        allow(a, b, format!("allowed_pairs[{k}]"))?;
+    }
+    for (a, b, file) in &env.srdf_pairs {
+        allow(a, b, format!("{}: <disable_collisions>", file.display()))?;
+    }
+    Ok(allowed)
+}
+
+/// The objects of a world being built: names (links first), their slot ranges and the links'
+/// bodies.
+struct Objects<'a> {
+    names: &'a [Arc<str>],
+    n_links: usize,
+    ranges: &'a [(usize, usize)],
+    link_body: &'a [usize],
+}
+
+impl Objects<'_> {
+    /// The pairs to check: every link with every later object, except allowed pairs, objects
+    /// without shapes, links of one body and (with `exclude_adjacent`) of parent and child
+    /// bodies. Returns the pair index of each object pair (`NO_PAIR` when unchecked), each
+    /// pair's objects and its report entry.
+    #[allow(clippy::type_complexity)]
+    fn checked_pairs(
+        &self,
+        model: &Model,
+        options: &CollisionOptions,
+        allowed: &[bool],
+    ) -> (Vec<u32>, Vec<(u32, u32)>, Vec<PairDistance>) {
+        let (names, n_links, ranges) = (self.names, self.n_links, self.ranges);
+        let n_obj = names.len();
+        let mut pair_of = vec![NO_PAIR; n_obj * n_obj];
+        let mut pair_objects = Vec::new();
+        let mut pairs = Vec::new();
+        for i in 0..n_links {
+            for j in (i + 1)..n_obj {
+                if allowed[i * n_obj + j]
+                    || ranges[i].0 == ranges[i].1
+                    || ranges[j].0 == ranges[j].1
+                {
+                    continue;
+                }
+                if j < n_links {
+                    let (bi, bj) = (self.link_body[i], self.link_body[j]);
+                    if bi == bj {
+                        continue;
+                    }
+                    let adjacent =
+                        model.bodies[bi].parent == Some(bj) || model.bodies[bj].parent == Some(bi);
+                    if options.exclude_adjacent && adjacent {
+                        continue;
+                    }
+                }
+                let p = pair_objects.len() as u32;
+                pair_of[i * n_obj + j] = p;
+                pair_of[j * n_obj + i] = p;
+                pair_objects.push((i as u32, j as u32));
+                pairs.push(PairDistance {
+                    a: names[i].clone(),
+                    b: names[j].clone(),
+                    kind: if j < n_links {
+                        PairKind::SelfCollision
+                    } else {
+                        PairKind::Environment
+                    },
+                    distance: None,
+                    point_a: None,
+                    point_b: None,
+                });
+            }
+        }
+        (pair_of, pair_objects, pairs)
+    }
+}
+
 fn object_label(name: &str, is_link: bool) -> String {
     if is_link {
         format!("link \"{name}\"")
@@ -529,17 +619,17 @@ fn obstacle_shape(
     warnings: &mut Vec<String>,
 ) -> Result<(Option<ShapeSpec>, Isometry3<f64>), CollisionError> {
     let id = Isometry3::identity();
-    let urdf_like = |g: urdf_rs::Geometry| geometry::primitive(owner, &g).map(|s| (s, id));
+    let primitive = |g: Shape| geometry::primitive(owner, &g).map(|s| (s, id));
     Ok(match shape {
-        ObstacleShape::Box(s) => urdf_like(urdf_rs::Geometry::Box {
-            size: urdf_rs::Vec3(*s),
+        ObstacleShape::Box(s) => primitive(Shape::Box {
+            size: Vector3::from(*s),
         })?,
-        ObstacleShape::Sphere(r) => urdf_like(urdf_rs::Geometry::Sphere { radius: *r })?,
-        ObstacleShape::Cylinder { radius, length } => urdf_like(urdf_rs::Geometry::Cylinder {
+        ObstacleShape::Sphere(r) => primitive(Shape::Sphere { radius: *r })?,
+        ObstacleShape::Cylinder { radius, length } => primitive(Shape::Cylinder {
             radius: *radius,
             length: *length,
         })?,
-        ObstacleShape::Capsule { radius, length } => urdf_like(urdf_rs::Geometry::Capsule {
+        ObstacleShape::Capsule { radius, length } => primitive(Shape::Capsule {
             radius: *radius,
             length: *length,
         })?,

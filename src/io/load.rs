@@ -73,7 +73,7 @@ pub(crate) fn load_from_str(
     match (model, parsed) {
         (Some(model), Some(urdf)) if !sink.has_errors() => Ok(LoadedRobot {
             model,
-            urdf,
+            geometry: super::geometry::geometry_model(&urdf),
             warnings: sorted(sink.diags, file),
             source: file.to_path_buf(),
             flexibility_source: yaml_file,

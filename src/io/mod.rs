@@ -24,6 +24,8 @@
 pub mod dh;
 mod diagnostic;
 mod flex;
+mod geometry;
+pub use geometry::geometry_model;
 mod load;
 mod mesh;
 mod urdf;
@@ -56,8 +58,8 @@ pub struct LoadOptions {
 pub struct LoadedRobot {
     /// The immutable model.
     pub model: Model,
-    /// The URDF as urdf-rs parses it (visual and collision geometry).
-    pub urdf: urdf_rs::Robot,
+    /// The links' collision and visual geometry (read once from the URDF).
+    pub geometry: crate::model::GeometryModel,
     /// Warnings (mimic joints, missing meshes, ignored transmissions, …).
     pub warnings: Vec<Diagnostic>,
     /// The URDF file.

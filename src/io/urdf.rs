@@ -1,7 +1,7 @@
 //! The position-keeping URDF reader: every element flexkane uses is read from a roxmltree
 //! document, so each problem can name its line, column and element, and all problems of a file
-//! are reported at once. urdf-rs parses the same text for the [`urdf_rs::Robot`] handed to the
-//! collision code.
+//! are reported at once. urdf-rs parses the same text once more, for the collision and visual
+//! elements of the [`GeometryModel`](crate::model::GeometryModel) (`io::geometry`).
 
 use std::path::Path;
 

@@ -22,10 +22,12 @@
 
 mod builder;
 mod coordinates;
+pub mod geometry;
 pub mod modal;
 
 pub use builder::{line_mass_inertia, BodySpec, ModelBuilder};
 pub use coordinates::{CoordKind, CoordinateLayout};
+pub use geometry::{GeometryModel, GeometryObject, GeometryRole, Shape};
 pub use modal::{BeamKinematics, BeamModes, ModeFunction, ModeShape, QuarticForms, TipLoad};
 
 use nalgebra::{Isometry3, Matrix3, Unit, Vector3};

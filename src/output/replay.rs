@@ -41,7 +41,7 @@ use super::table::Table;
 use super::OutputError;
 use crate::collision::{load_mesh, CollisionEnv, ObstacleShape, TriangleMesh};
 use crate::io::{load_robot, resolve_mesh_path, LoadError, LoadOptions, LoadedRobot};
-use crate::model::{BeamModes, Model};
+use crate::model::{BeamModes, GeometryModel, GeometryObject, GeometryRole, Model, Shape};
 
 /// Default file name of the replay in a run directory.
 pub const REPLAY_HTML: &str = "replay.html";
@@ -400,7 +400,7 @@ fn robot_geometry(
     let mut geometry = Vec::new();
     let mut drawn_links = Vec::new();
     for bi in 0..model.bodies.len() {
-        for m in body_meshes(model, bi, &robot.urdf, &resolve, warnings) {
+        for m in body_meshes(model, bi, &robot.geometry, &resolve, warnings) {
             drawn_links.push(m.link.clone());
             geometry.push(m);
         }
@@ -715,13 +715,6 @@ impl GeometryOut {
     }
 }
 
-fn urdf_pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
-        UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
-    )
-}
-
 /// The segment a body's capsule is drawn along when it has no geometry (body frame): the beam of
 /// a flexible link, else from the joint to the first child's joint, else to twice the centre of
 /// mass (the far end of a uniform link).
@@ -753,7 +746,7 @@ fn robot_scale(model: &Model) -> f64 {
 fn body_meshes(
     model: &Model,
     bi: usize,
-    urdf: &urdf_rs::Robot,
+    geometry: &GeometryModel,
     resolve: &dyn Fn(&str) -> Result<PathBuf, String>,
     warnings: &mut Vec<String>,
 ) -> Vec<GeometryOut> {
@@ -769,38 +762,28 @@ fn body_meshes(
     };
     let mut out = Vec::new();
     for (link_name, link_pose) in &b.links {
-        let Some(link) = urdf.links.iter().find(|l| &l.name == link_name) else {
-            continue;
-        };
-        let elements: Vec<(
-            &urdf_rs::Pose,
-            &urdf_rs::Geometry,
-            Option<&urdf_rs::Material>,
-        )> = if !link.visual.is_empty() {
-            link.visual
-                .iter()
-                .map(|v| (&v.origin, &v.geometry, v.material.as_ref()))
-                .collect()
-        } else {
-            link.collision
-                .iter()
-                .map(|c| (&c.origin, &c.geometry, None))
-                .collect()
-        };
-        for (origin, geometry, material) in elements {
-            let pose = link_pose * urdf_pose(origin);
-            let color = material_color(material, urdf).unwrap_or(default_color);
+        let mut elements: Vec<&GeometryObject> =
+            geometry.of_link(link_name, GeometryRole::Visual).collect();
+        if elements.is_empty() {
+            elements = geometry
+                .of_link(link_name, GeometryRole::Collision)
+                .collect();
+        }
+        for element in elements {
+            let pose = link_pose * element.origin;
+            let color = material_color(element.color).unwrap_or(default_color);
             let local = match primitive_mesh(
-                geometry,
+                &element.shape,
                 h,
                 axis.map(|a| pose.inverse_transform_vector(&a)),
             ) {
                 Some(m) => Some(("primitive", m)),
-                None => match geometry {
-                    urdf_rs::Geometry::Mesh { filename, scale } => {
-                        let scale = scale
-                            .map(|s| Vector3::new(s[0], s[1], s[2]))
-                            .unwrap_or(Vector3::repeat(1.0));
+                None => match &element.shape {
+                    Shape::Mesh {
+                        uri: filename,
+                        scale,
+                    } => {
+                        let scale = scale.unwrap_or(Vector3::repeat(1.0));
                         match resolve(filename).and_then(|p| load_mesh(&p).map(|m| (p, m))) {
                             Ok((_, m)) if scale.iter().all(|s| s.is_finite() && *s != 0.0) => {
                                 Some(("mesh", m.scaled(&scale)))
@@ -879,14 +862,9 @@ fn default_capsule(model: &Model, bi: usize, flexible: bool, color: [f64; 4]) ->
     }
 }
 
-fn material_color(m: Option<&urdf_rs::Material>, urdf: &urdf_rs::Robot) -> Option<[f64; 4]> {
-    let m = m?;
-    let c = m.color.as_ref().map(|c| c.rgba.0).or_else(|| {
-        urdf.materials
-            .iter()
-            .find(|x| x.name == m.name && !m.name.is_empty())
-            .and_then(|x| x.color.as_ref().map(|c| c.rgba.0))
-    })?;
+/// A material's RGBA when every channel is finite, clamped to [0, 1].
+fn material_color(c: Option<[f64; 4]>) -> Option<[f64; 4]> {
+    let c = c?;
     c.iter()
         .all(|x| x.is_finite())
         .then(|| c.map(|x| x.clamp(0.0, 1.0)))
@@ -902,16 +880,12 @@ fn segments(extent: f64, h: Option<f64>, min: usize) -> usize {
 
 /// A URDF primitive tessellated in its own frame; `h` and `axis` (in the primitive's frame) ask
 /// for pieces no longer than `h` along that axis. `None` for a mesh or invalid dimensions.
-fn primitive_mesh(
-    g: &urdf_rs::Geometry,
-    h: Option<f64>,
-    axis: Option<Vector3<f64>>,
-) -> Option<TriangleMesh> {
+fn primitive_mesh(g: &Shape, h: Option<f64>, axis: Option<Vector3<f64>>) -> Option<TriangleMesh> {
     let ok = |x: f64| x.is_finite() && x > 0.0;
     let along = |v: Vector3<f64>| axis.map_or(0.0, |a| a.dot(&v).abs());
     match g {
-        urdf_rs::Geometry::Box { size } => {
-            let s = Vector3::new(size[0], size[1], size[2]);
+        Shape::Box { size } => {
+            let s = *size;
             if !s.iter().all(|x| ok(*x)) {
                 return None;
             }
@@ -922,22 +896,22 @@ fn primitive_mesh(
             ];
             Some(box_mesh(s * 0.5, n))
         }
-        urdf_rs::Geometry::Cylinder { radius, length } => {
+        Shape::Cylinder { radius, length } => {
             if !(ok(*radius) && ok(*length)) {
                 return None;
             }
             let rings = segments(length * along(Vector3::z()), h, 1);
             Some(cylinder(*radius, length * 0.5, rings))
         }
-        urdf_rs::Geometry::Capsule { radius, length } => {
+        Shape::Capsule { radius, length } => {
             if !(ok(*radius) && ok(*length)) {
                 return None;
             }
             let rings = segments(length * along(Vector3::z()), h, 1);
             Some(capsule(*radius, length * 0.5, rings))
         }
-        urdf_rs::Geometry::Sphere { radius } => ok(*radius).then(|| sphere(*radius, 16, 24)),
-        urdf_rs::Geometry::Mesh { .. } => None,
+        Shape::Sphere { radius } => ok(*radius).then(|| sphere(*radius, 16, 24)),
+        Shape::Mesh { .. } => None,
     }
 }
 

@@ -54,7 +54,7 @@ use crate::collision::tracker::FirstContact;
 use crate::collision::CollisionWorld;
 use crate::io::resolve_mesh_path;
 use crate::kane::{self, Data};
-use crate::model::Model;
+use crate::model::{GeometryModel, Model};
 #[cfg(feature = "collision")]
 use crate::output::OutputError;
 pub use crate::sim::spec::CollisionConfig;
@@ -108,7 +108,7 @@ point_b_x,point_b_y,point_b_z,normal_x,normal_y,normal_z";
 
 #[cfg(feature = "collision")]
 impl<'m> CollisionMonitor<'m> {
-    /// Build the collision world of `model` (made from `urdf`, whose file is in `urdf_dir`) for
+    /// Build the collision world of `model` (its links' `geometry`, the URDF in `urdf_dir`) for
     /// `config`, and create `csv_path` with its header. Warnings (meshes replaced by boxes with
     /// `no_meshes`) go to the summary entry, not to the terminal.
     ///
@@ -116,7 +116,7 @@ impl<'m> CollisionMonitor<'m> {
     /// file and the link), [`JobError::Output`] when the CSV cannot be created.
     pub fn new(
         model: &'m Model,
-        urdf: &urdf_rs::Robot,
+        geometry: &GeometryModel,
         urdf_dir: &Path,
         package_paths: &[PathBuf],
         config: &CollisionConfig,
@@ -124,7 +124,7 @@ impl<'m> CollisionMonitor<'m> {
     ) -> Result<Self, JobError> {
         let env = config.environment()?;
         let resolve = mesh_resolver(urdf_dir, package_paths);
-        let world = CollisionWorld::new(model, urdf, &env, &resolve, config.options())?;
+        let world = CollisionWorld::new(model, geometry, &env, &resolve, config.options())?;
         let output = |source| OutputError::Io {
             path: csv_path.to_path_buf(),
             source,
@@ -254,7 +254,7 @@ impl<'m> CollisionMonitor<'m> {
     /// Refuses: this build has no collision checks.
     pub fn new(
         _model: &'m Model,
-        _urdf: &urdf_rs::Robot,
+        _geometry: &GeometryModel,
         _urdf_dir: &Path,
         _package_paths: &[PathBuf],
         _config: &CollisionConfig,

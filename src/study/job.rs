@@ -14,7 +14,7 @@ use nalgebra::{DVector, Vector3};
 use super::collisions::CollisionMonitor;
 use crate::io::{load_robot, LoadOptions};
 use crate::kane::{self, Data};
-use crate::model::Model;
+use crate::model::{GeometryModel, Model};
 use crate::output::create_dir;
 use crate::output::csv::StatesWriter;
 use crate::output::summary::{Inputs as SummaryInputs, IntegratorInfo, IntegratorStats, Summary};
@@ -60,10 +60,10 @@ impl JobResult {
 
 pub use super::error::JobError;
 
-/// What collision checking needs besides the model: the URDF it came from and where its meshes
+/// What collision checking needs besides the model: the links' geometry and where its meshes
 /// are.
 struct RobotSource<'a> {
-    urdf: &'a urdf_rs::Robot,
+    geometry: &'a GeometryModel,
     urdf_dir: &'a Path,
     package_paths: &'a [PathBuf],
 }
@@ -91,7 +91,7 @@ fn run_model(
     let mut monitor = match &s.collision {
         Some(c) => Some(CollisionMonitor::new(
             model,
-            source.urdf,
+            source.geometry,
             source.urdf_dir,
             source.package_paths,
             c,
@@ -215,10 +215,12 @@ pub fn run_scenario(s: &Scenario, mut opts: JobOptions<'_>) -> Result<JobResult,
     let robot = load_robot(&s.robot, &load)?;
     let urdf_dir = s.robot.parent().unwrap_or(Path::new(".")).to_path_buf();
     let crate::io::LoadedRobot {
-        mut model, urdf, ..
+        mut model,
+        geometry,
+        ..
     } = robot;
     let source = RobotSource {
-        urdf: &urdf,
+        geometry: &geometry,
         urdf_dir: &urdf_dir,
         package_paths: &s.package_paths,
     };

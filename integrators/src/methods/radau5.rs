@@ -614,7 +614,11 @@ impl Radau5 {
             for i in 0..n {
                 self.ys[i] = self.y[i] + tmp[i];
             }
-            sys.rhs(self.t, &self.ys, &mut self.fz[0])?;
+            if let Err(e) = sys.rhs(self.t, &self.ys, &mut self.fz[0]) {
+                // Keep the workspace for the retry at a smaller step.
+                self.tmp = tmp;
+                return Err(e);
+            }
             for i in 0..n {
                 tmp[i] = self.fz[0][i] + self.ftmp[i];
             }

@@ -109,7 +109,7 @@ pub fn run(args: &CollideArgs) -> ExitCode {
         exclude_adjacent: !args.include_adjacent,
         ..config.options()
     };
-    let mut world = match CollisionWorld::new(model, &robot.urdf, &env, &resolve, options) {
+    let mut world = match CollisionWorld::new(model, &robot.geometry, &env, &resolve, options) {
         Ok(w) => w,
         Err(e) => return invalid(format!("error: {e}")),
     };
