@@ -4,7 +4,8 @@
 //! # Use
 //! ```ignore
 //! let env = CollisionEnv::from_file("env.yaml".as_ref())?;
-//! let mut world = CollisionWorld::new(&model, &urdf, &env, &resolver, CollisionOptions::default())?;
+//! let robot = load_robot(urdf_path, &LoadOptions::default())?;   // model + its GeometryModel
+//! let mut world = CollisionWorld::new(&robot.model, &robot.geometry, &env, &resolver, CollisionOptions::default())?;
 //! let report = world.check(&body_poses_world, &q);   // world poses of every body frame + state
 //! for c in &report.colliding { println!("{} / {}: {:.4} m deep", c.link_a, c.link_b, c.depth); }
 //! ```

@@ -1,5 +1,5 @@
 //! The sweep file as written: its modes, parameter values and paths, and the errors of reading,
-//! planning, running and merging a sweep. Where each parameter path goes ([`Target`]) is decided
+//! planning, running and merging a sweep. Where each parameter path goes (the overlay or the scenario) is decided
 //! here, against the scenario's model.
 
 use std::fmt;
