@@ -39,9 +39,15 @@ pub enum SystemError {
         /// The offending pivot.
         pivot: f64,
     },
-    /// The mass matrix could not be factorized (not symmetric positive definite).
-    #[error("mass matrix is not positive definite: {0}")]
-    MassMatrix(String),
+    /// The mass matrix could not be factorized for the Jacobian (a system without coordinate
+    /// names: the index of the coordinate whose pivot is not positive).
+    #[error("mass matrix is not positive definite at t = {t:e} (pivot of coordinate {index})")]
+    MassMatrix {
+        /// Time \[s\].
+        t: f64,
+        /// Coordinate index where the factorization failed.
+        index: usize,
+    },
     /// Any other failure, with a message.
     #[error("{0}")]
     Other(String),

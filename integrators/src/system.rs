@@ -184,9 +184,8 @@ impl<'a> SecondOrderAdapter<'a> {
         self.sys.mass_matrix(t, &self.q, &mut self.m)?;
         // M⁻¹K and M⁻¹C in place, skipping zero columns (an undamped system has C = 0); the
         // Cholesky factor overwrites M's buffer, so nothing is allocated per Jacobian.
-        crate::linalg::cholesky_in_place(&mut self.m).map_err(|i| {
-            SystemError::MassMatrix(format!("not positive definite at t = {t:e} (pivot {i})"))
-        })?;
+        crate::linalg::cholesky_in_place(&mut self.m)
+            .map_err(|index| SystemError::MassMatrix { t, index })?;
         for mat in [&mut self.k, &mut self.c] {
             for col in mat.as_mut_slice().chunks_exact_mut(n) {
                 if col.iter().any(|&x| x != 0.0) {

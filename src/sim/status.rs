@@ -161,7 +161,7 @@ impl StopReason {
                     t: Some(*t),
                     message: None,
                 },
-                SystemError::MassMatrix(_) | SystemError::NotPositiveDefinite { .. } => {
+                SystemError::MassMatrix { .. } | SystemError::NotPositiveDefinite { .. } => {
                     failure(FailureCause::MassMatrix, Some(*t))
                 }
                 SystemError::InvalidState(_) => failure(FailureCause::InvalidState, Some(*t)),
