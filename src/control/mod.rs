@@ -30,6 +30,7 @@ pub use metrics::{MetricsRecorder, TrackingMetrics};
 pub use reference::{CubicSpline, Quintic, RefSample, Reference, SplineEnds, TipIk, Trapezoidal};
 pub use shaping::{Shaped, Shaper, ShaperKind};
 
+use nalgebra::DVector;
 use thiserror::Error;
 
 use crate::model::Model;
@@ -168,6 +169,19 @@ impl JointMap {
     /// Position of a joint by name.
     pub fn index(&self, name: &str) -> Option<usize> {
         self.names.iter().position(|n| n == name)
+    }
+
+    /// A per-joint vector (this map's order, zero elsewhere) from `(joint, value)` pairs: link
+    /// angles for a reference, gains, per-joint forces [rad, N·m, …].
+    pub fn vector(&self, values: &[(&str, f64)]) -> Result<DVector<f64>, ControlError> {
+        let mut x = DVector::zeros(self.len());
+        for &(name, v) in values {
+            let i = self
+                .index(name)
+                .ok_or_else(|| ControlError::UnknownJoint(name.to_string()))?;
+            x[i] = v;
+        }
+        Ok(x)
     }
 }
 

@@ -342,6 +342,39 @@ impl Model {
         Ok(x)
     }
 
+    /// A generalized-force vector (length [`Model::dof`], zero elsewhere) from `(joint, torque)`
+    /// pairs: each joint's actuator torque [N·m] (\[N\] for a prismatic joint) on the coordinate
+    /// it drives — the motor coordinate of a flexible joint (in link-side units: motor torque ×
+    /// gear ratio), the joint coordinate of a rigid one — as a scenario's `inputs.torques`. An
+    /// unknown or fixed joint is an error that lists the moving joints.
+    pub fn torque_vector(
+        &self,
+        torques: &[(&str, f64)],
+    ) -> Result<nalgebra::DVector<f64>, crate::error::ModelError> {
+        let mut tau = nalgebra::DVector::zeros(self.dof());
+        for &(joint, value) in torques {
+            let b = self
+                .body_of_joint(joint)
+                .map(|i| &self.bodies[i])
+                .filter(|b| b.joint_coord.is_some() || b.motor_coord.is_some())
+                .ok_or_else(|| crate::error::ModelError::Invalid {
+                    element: format!("joint \"{joint}\""),
+                    message: format!(
+                        "not a moving joint of model \"{}\"; expected one of: {}",
+                        self.name,
+                        self.joints()
+                            .map(|(_, j)| j.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                })?;
+            if let Some(c) = b.motor_coord.or(b.joint_coord) {
+                tau[c] += value;
+            }
+        }
+        Ok(tau)
+    }
+
     /// Index of the body whose link (or one of whose merged links) has this name.
     pub fn body_of_link(&self, link: &str) -> Option<usize> {
         self.bodies

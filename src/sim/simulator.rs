@@ -176,6 +176,8 @@ pub struct ControlView<'a> {
 /// One output sample.
 #[derive(Clone, Copy, Debug)]
 pub struct SimSample<'a> {
+    /// The model simulated (for the by-name readers below).
+    pub model: &'a Model,
     /// Time \[s\].
     pub t: f64,
     /// Coordinates.
@@ -189,6 +191,27 @@ pub struct SimSample<'a> {
     /// False for the extra samples at the end of accepted steps
     /// ([`Simulator::set_every_step`]); true for the grid samples and the end samples.
     pub on_grid: bool,
+}
+
+impl SimSample<'_> {
+    /// The coordinate named `name` (`joint2`, `joint2.motor`, `link1.y1`, …) \[rad, m\], `None`
+    /// for an unknown name.
+    pub fn coordinate(&self, name: &str) -> Option<f64> {
+        self.model.coordinates.index(name).map(|i| self.q[i])
+    }
+
+    /// The tip deflection of the flexible link `link` (a URDF link name) at this sample, `None`
+    /// when the model has no such flexible link.
+    pub fn tip_deflection(&self, link: &str) -> Option<crate::kane::TipDeflection> {
+        let body = self.model.body_of_link(link)?;
+        self.tip_deflections().find(|t| t.body == body)
+    }
+
+    /// The tip deflections of every flexible link at this sample
+    /// ([`crate::kane::tip_deflections`], in the order of [`Model::flexible_bodies`]).
+    pub fn tip_deflections(&self) -> impl Iterator<Item = crate::kane::TipDeflection> + '_ {
+        crate::kane::tip_deflections_of(self.model, self.q)
+    }
 }
 
 /// What an advance computed.
@@ -943,6 +966,7 @@ impl SampleContext<'_, '_> {
                     status: l.status,
                 };
                 sink(&SimSample {
+                    model: self.model,
                     t,
                     q: self.q,
                     v: self.v,
@@ -952,6 +976,7 @@ impl SampleContext<'_, '_> {
                 })
             }
             None => sink(&SimSample {
+                model: self.model,
                 t,
                 q: self.q,
                 v: self.v,
@@ -1085,6 +1110,53 @@ mod tests {
             )
         );
         assert!(a.jacobian_evals * 4 < ticks as u64, "{a:?}");
+    }
+
+    /// The by-name readers: a torque vector by joint (on the motor coordinate of a flexible
+    /// joint), a per-joint vector, and a sample's coordinates and tip deflections by name, equal
+    /// to the index-based values.
+    #[test]
+    fn by_name_helpers_equal_the_indexed_values() {
+        let model = paper();
+        let n = model.dof();
+        let tau = model
+            .torque_vector(&[("joint2", 50.0), ("joint3", -5.0)])
+            .unwrap();
+        let (m2, m3) = (
+            model.coordinates.index("joint2.motor").unwrap(),
+            model.coordinates.index("joint3.motor").unwrap(),
+        );
+        assert_eq!((tau[m2], tau[m3], tau.sum()), (50.0, -5.0, 45.0));
+        assert!(model.torque_vector(&[("nope", 1.0)]).is_err());
+        let map = JointMap::new(&model);
+        let x = map.vector(&[("joint3", 0.25)]).unwrap();
+        assert_eq!(x[map.index("joint3").unwrap()], 0.25);
+        assert_eq!(x.sum(), 0.25);
+        assert!(map.vector(&[("link2", 1.0)]).is_err());
+
+        let mut q0 = DVector::zeros(n);
+        q0[model.coordinates.index("joint2").unwrap()] = -0.3;
+        let config = IntegratorConfig::new(Method::Radau5);
+        let mut sim =
+            Simulator::new(RobotSystem::new(&model), &config, &q0, &DVector::zeros(n)).unwrap();
+        sim.set_sample_interval(0.01).unwrap();
+        let mut checked = 0;
+        let r = sim.advance_to_with(0.05, &mut |s| {
+            let want = crate::kane::tip_deflection(&model, s.q, "link2")
+                .unwrap()
+                .unwrap();
+            let got = s.tip_deflection("link2").unwrap();
+            assert_eq!(got.displacement_beam, want.displacement_beam);
+            assert_eq!(s.tip_deflections().count(), 2);
+            assert!(s.tip_deflection("link3").is_none());
+            let j2 = s.model.coordinates.index("joint2").unwrap();
+            assert_eq!(s.coordinate("joint2"), Some(s.q[j2]));
+            assert_eq!(s.coordinate("nope"), None);
+            checked += 1;
+            Flow::Continue
+        });
+        assert_eq!(r.status, StopReason::Completed);
+        assert_eq!(checked, 6);
     }
 
     /// A simulator on a shared model is `'static` and `Send`: it runs on another thread. Advances
