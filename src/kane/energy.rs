@@ -157,8 +157,16 @@ pub fn tip_deflection(
     q: &DVector<f64>,
     link: &str,
 ) -> Result<Option<TipDeflection>, DynamicsError> {
-    let tips = tip_deflections(model, q)?;
-    Ok(model
-        .body_of_link(link)
-        .and_then(|body| tips.into_iter().find(|t| t.body == body)))
+    super::dynamics::check(model, "q", q)?;
+    Ok(tip_deflection_of(model, q, link))
+}
+
+/// [`tip_deflection`] for a `q` known to be of the model's length.
+pub(crate) fn tip_deflection_of(
+    model: &Model,
+    q: &DVector<f64>,
+    link: &str,
+) -> Option<TipDeflection> {
+    let body = model.body_of_link(link)?;
+    tip_deflections_of(model, q).find(|t| t.body == body)
 }

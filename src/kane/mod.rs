@@ -22,8 +22,8 @@ pub use dynamics::{
     bias_forces, forward_dynamics, forward_dynamics_prescribed, forward_kinematics,
     generalized_forces, inverse_dynamics, mass_matrix, mass_matrix_by_columns, DynamicsError,
 };
-pub(crate) use energy::tip_deflections_of;
 pub use energy::{energy, tip_deflection, tip_deflections, Energy, TipDeflection};
+pub(crate) use energy::{tip_deflection_of, tip_deflections_of};
 pub use linearize::{
     free_coordinates, linearize, modes_of, natural_modes, Linearization, Motors, NaturalMode,
 };

@@ -203,8 +203,7 @@ impl SimSample<'_> {
     /// The tip deflection of the flexible link `link` (a URDF link name) at this sample, `None`
     /// when the model has no such flexible link.
     pub fn tip_deflection(&self, link: &str) -> Option<crate::kane::TipDeflection> {
-        let body = self.model.body_of_link(link)?;
-        self.tip_deflections().find(|t| t.body == body)
+        crate::kane::tip_deflection_of(self.model, self.q, link)
     }
 
     /// The tip deflections of every flexible link at this sample

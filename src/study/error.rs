@@ -36,13 +36,11 @@ pub enum SpecError {
         /// The model's moving joints (empty: not listed in the message).
         joints: Vec<String>,
     },
-    /// A block the command needs is missing.
+    /// A block a tracking study needs is missing.
     #[error("{block}: a tracking scenario needs a {block} block")]
     MissingBlock {
         /// The block.
         block: &'static str,
-        /// The command that needs it.
-        command: &'static str,
     },
     /// A value out of range or keys that do not go together.
     #[error("{key}: {message}")]

@@ -334,13 +334,9 @@ pub fn thresholds_exceeded(m: &TrackingMetrics, th: &Thresholds) -> Vec<String> 
     exceeded
 }
 
-const NO_REFERENCE: SpecError = SpecError::MissingBlock {
-    block: "reference",
-    command: "track",
-};
+const NO_REFERENCE: SpecError = SpecError::MissingBlock { block: "reference" };
 const NO_CONTROLLER: SpecError = SpecError::MissingBlock {
     block: "controller",
-    command: "track",
 };
 
 /// The control loop of a `controller` block over `plan`: PD gains from the link-side inertia at
