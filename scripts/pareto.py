@@ -262,7 +262,9 @@ def scenario(tmp, case, modes):
 
 def flexkane_settings(quick):
     """(label, CLI options). The first is the plain defaults run."""
-    out = [("defaults", [])]
+    out = [("defaults", []),
+           ("radau5 rtol 1e-6 atol 1e-8 (the former defaults)",
+            ["--integrator", "radau5", "--rtol", "1e-6", "--atol", "1e-8"])]
     tols = [1e-3, 1e-4, 1e-6] if not quick else [1e-3, 1e-5]
     for m in ("radau5", "dopri5"):
         for r in tols:

@@ -352,6 +352,15 @@ impl Driver {
         &self.settings
     }
 
+    /// Gives the characteristic magnitude of every state component (its units; e.g. from the
+    /// model), against which an absolute tolerance [`Tolerance::Scaled`] is resolved. Other
+    /// tolerances are left as they are. Takes effect at the next start.
+    ///
+    /// [`Tolerance::Scaled`]: crate::Tolerance::Scaled
+    pub fn set_state_scale(&mut self, scale: &[f64]) {
+        self.settings.atol = self.settings.atol.resolve(scale);
+    }
+
     /// Checks that the method's needs are met by the system.
     pub fn check(&self, sys: &mut SystemHandle<'_>) -> Result<(), SettingsError> {
         let info = self.integrator.info();

@@ -87,6 +87,15 @@ pub enum SettingsError {
         /// State dimension.
         expected: usize,
     },
+    /// `atol: {scaled: …}` reached a driver that was given no state scales.
+    #[error(
+        "atol {{scaled: {scaled}}} needs the characteristic magnitude of every state component; \
+         the driver was given none (Driver::set_state_scale)"
+    )]
+    UnresolvedScale {
+        /// The fraction given.
+        scaled: f64,
+    },
     /// The initial state does not have the system's dimension.
     #[error("initial state has {given} components but the system state has {expected}")]
     StateLength {

@@ -56,7 +56,7 @@ pub use integrator::{
 pub use methods::{build, Method, UnknownMethod};
 pub use settings::{
     CommonSettings, GeneralizedAlphaSettings, HhtSettings, IntegratorConfig, NewmarkSettings,
-    Radau5Settings, Tolerance,
+    Radau5Settings, ScaledTolerance, Tolerance,
 };
 pub use system::{OdeSystem, SecondOrderAdapter, SecondOrderSystem, SystemHandle};
 

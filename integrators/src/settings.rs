@@ -9,7 +9,8 @@ use crate::error::SettingsError;
 use crate::integrator::Tolerances;
 use crate::methods::Method;
 
-/// Absolute tolerance: one value for every component, or one per component.
+/// Absolute tolerance: one value for every component, one per component, or a fraction of the
+/// system's characteristic magnitude of each component.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum Tolerance {
@@ -17,6 +18,34 @@ pub enum Tolerance {
     Scalar(f64),
     /// One value per state component (length = state dimension) \[units of each component\].
     PerComponent(Vec<f64>),
+    /// `atol_i = scaled · s_i` with `s_i` the characteristic magnitude of component i that the
+    /// caller supplies ([`Tolerance::resolve`], [`Driver::set_state_scale`]) \[-\]. YAML:
+    /// `atol: { scaled: 1.0e-3 }`.
+    ///
+    /// [`Driver::set_state_scale`]: crate::Driver::set_state_scale
+    Scaled(ScaledTolerance),
+}
+
+/// The fraction of [`Tolerance::Scaled`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScaledTolerance {
+    /// `atol_i / s_i` \[-\]. Valid: > 0.
+    pub scaled: f64,
+}
+
+impl Tolerance {
+    /// This tolerance with [`Tolerance::Scaled`] replaced by the per-component values
+    /// `scaled · scale[i]` (`scale`: the characteristic magnitude of each state component, in
+    /// its units; every entry > 0). The other variants are returned unchanged.
+    pub fn resolve(&self, scale: &[f64]) -> Tolerance {
+        match self {
+            Tolerance::Scaled(s) => {
+                Tolerance::PerComponent(scale.iter().map(|x| s.scaled * x).collect())
+            }
+            other => other.clone(),
+        }
+    }
 }
 
 impl Default for Tolerance {
@@ -110,6 +139,11 @@ impl CommonSettings {
                     return Err(range_err("atol", a, "every component must be > 0"));
                 }
             }
+            Tolerance::Scaled(s) => {
+                if !(s.scaled > 0.0 && s.scaled.is_finite()) {
+                    return Err(range_err("atol.scaled", s.scaled, "must be > 0"));
+                }
+            }
         }
         for (name, v) in [
             ("initial_step", self.initial_step),
@@ -159,7 +193,8 @@ impl CommonSettings {
         Ok(())
     }
 
-    /// Resolves the tolerances for a state of dimension n.
+    /// Resolves the tolerances for a state of dimension n ([`Tolerance::Scaled`] must have been
+    /// resolved against the system's scales first: [`SettingsError::UnresolvedScale`]).
     pub fn tolerances(&self, n: usize) -> Result<Tolerances, SettingsError> {
         let atol = match &self.atol {
             Tolerance::Scalar(a) => DVector::from_element(n, *a),
@@ -171,6 +206,9 @@ impl CommonSettings {
                     });
                 }
                 DVector::from_vec(v.clone())
+            }
+            Tolerance::Scaled(s) => {
+                return Err(SettingsError::UnresolvedScale { scaled: s.scaled })
             }
         };
         Ok(Tolerances {

@@ -24,11 +24,13 @@ mod builder;
 mod coordinates;
 pub mod geometry;
 pub mod modal;
+mod scale;
 
 pub use builder::{line_mass_inertia, BodySpec, ModelBuilder};
 pub use coordinates::{CoordKind, CoordinateLayout};
 pub use geometry::{GeometryModel, GeometryObject, GeometryRole, Shape};
 pub use modal::{BeamKinematics, BeamModes, ModeFunction, ModeShape, QuarticForms, TipLoad};
+pub use scale::{RIGID_STATE_SCALE, STANDARD_GRAVITY};
 
 use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
 use serde::Serialize;

@@ -25,7 +25,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use flexkane_integrators::{IntegratorConfig, Method};
+use flexkane_integrators::{IntegratorConfig, Method, ScaledTolerance, Tolerance};
 use serde::{Deserialize, Serialize};
 
 use super::spec::{AllocationSpec, CollisionConfig, ControllerSpec, ReferenceSpec, Thresholds};
@@ -81,10 +81,26 @@ fn default_duration() -> f64 {
     5.0
 }
 
-/// The default integrator: Radau IIA order 5 (stiff, adaptive, dense output), rtol 1e-6.
+/// The default integrator of a scenario: Radau IIA order 5 (stiff, adaptive, dense output) at
+/// engineering tolerances, rtol 1e-3 and `atol: {scaled: 1e-3}`: each modal coordinate resolved
+/// to 1e-3 of its link's characteristic deflection ([`Model::state_scale`]; README,
+/// "Integrators").
+///
+/// [`Model::state_scale`]: crate::Model::state_scale
 pub fn default_integrator() -> IntegratorConfig {
-    IntegratorConfig::new(Method::Radau5)
+    let mut config = IntegratorConfig::new(Method::Radau5);
+    config.common.rtol = DEFAULT_RTOL;
+    config.common.atol = Tolerance::Scaled(ScaledTolerance {
+        scaled: DEFAULT_ATOL_SCALED,
+    });
+    config
 }
+
+/// The default relative tolerance of a scenario \[-\].
+pub const DEFAULT_RTOL: f64 = 1e-3;
+/// The default absolute tolerance of a scenario, as a fraction of each state component's
+/// characteristic magnitude \[-\].
+pub const DEFAULT_ATOL_SCALED: f64 = 1e-3;
 
 /// Initial coordinates and speeds by name.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]

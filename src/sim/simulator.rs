@@ -458,12 +458,13 @@ impl<'m> Simulator<'m> {
     /// integrator (`Driver::new(Box::new(MyMethod), settings)`).
     pub fn with_driver(
         system: RobotSystem<'m>,
-        driver: Driver,
+        mut driver: Driver,
         q0: &DVector<f64>,
         v0: &DVector<f64>,
     ) -> Result<Self, SimulatorError> {
         let model = system.model_ref();
         let n = model.dof();
+        driver.set_state_scale(&model.state_scale());
         for (what, x) in [("q0", q0), ("v0", v0)] {
             if x.len() != n {
                 return Err(SimulatorError::Dimension {
