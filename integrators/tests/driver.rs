@@ -691,3 +691,44 @@ fn a_trial_stage_the_system_refuses_is_a_rejected_step_not_a_failure() {
         err.error
     );
 }
+
+/// `atol: {scaled: f}` deserializes, is refused by a driver given no state scale (a clear error,
+/// not a silent default), and once given the scale s runs exactly as the per-component atol f·s.
+#[test]
+fn scaled_tolerance_resolves_against_the_state_scale() {
+    let cfg: IntegratorConfig = serde_json::from_str(
+        r#"{"method": "dopri5", "common": {"rtol": 1e-3, "atol": {"scaled": 1e-2}}}"#,
+    )
+    .unwrap();
+    assert_eq!(
+        cfg.common.atol,
+        Tolerance::Scaled(flexkane_integrators::ScaledTolerance { scaled: 1e-2 })
+    );
+    let bad: Result<IntegratorConfig, _> =
+        serde_json::from_str(r#"{"method": "dopri5", "common": {"atol": {"scaled": -1.0}}}"#);
+    let bad = bad.unwrap();
+    assert!(
+        Driver::from_config(&bad).is_err(),
+        "a negative fraction is refused"
+    );
+    let run = |cfg: &IntegratorConfig, scale: Option<&[f64]>| {
+        let mut sys = Decay(-3.0);
+        let mut h = SystemHandle::first_order(&mut sys);
+        let mut driver = Driver::from_config(cfg).unwrap();
+        if let Some(s) = scale {
+            driver.set_state_scale(s);
+        }
+        let mut opts = RunOptions::default();
+        driver.solve(&mut h, 0.0, &DVector::from_element(1, 2.0), 1.0, &mut opts)
+    };
+    let e = run(&cfg, None).unwrap_err().to_string();
+    assert!(e.contains("scaled") && e.contains("set_state_scale"), "{e}");
+    let scaled = run(&cfg, Some(&[0.5])).unwrap();
+    let mut per = cfg.clone();
+    per.common.atol = Tolerance::PerComponent(vec![5e-3]);
+    let direct = run(&per, None).unwrap();
+    assert_eq!(scaled.t, direct.t);
+    assert_eq!(scaled.y.last(), direct.y.last());
+    let y1 = scaled.y.last().unwrap()[0];
+    assert!((y1 - 2.0 * (-3.0f64).exp()).abs() < 1e-2, "{y1}");
+}

@@ -1,0 +1,103 @@
+//! The default tolerances of a scenario (README, "Integrators"): radau5 at rtol 1e-3 with the
+//! absolute tolerance `{scaled: 1e-3}` of each state component's characteristic magnitude
+//! (`Model::state_scale`: a link's cantilever deflection under its own weight and what it
+//! carries, qL⁴/8EI + PL³/3EI).
+//!
+//! Invariants: (1) the default is that; (2) a simulator resolves `{scaled: f}` against its
+//! model, so the run is bit-for-bit the one with the per-component atol f·s; (3) the scale
+//! follows gravity (a tenth of g: a tenth of the scale) and falls back to standard gravity in
+//! space; (4) a model without flexible links gets 1e-5, i.e. the former atol 1e-8. The accuracy
+//! of the defaults against the converged reference is `tests/reference_chain.rs`, which runs
+//! them.
+use std::path::Path;
+
+use flexkane::sim::{scenario::default_integrator, RobotSystem, Simulator};
+use flexkane_integrators::{Method, ScaledTolerance, Tolerance};
+use nalgebra::{DVector, Vector3};
+
+fn paper(flex: &str) -> flexkane::Model {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let opts = flexkane::io::LoadOptions {
+        flexibility: Some(root.join("robots/paper").join(flex)),
+        ..Default::default()
+    };
+    flexkane::io::load_robot(&root.join("robots/paper/paper.urdf"), &opts)
+        .unwrap()
+        .model
+}
+
+#[test]
+fn the_default_is_radau5_at_engineering_tolerances() {
+    let c = default_integrator();
+    assert_eq!(c.method, Method::Radau5);
+    assert_eq!(c.common.rtol, 1e-3);
+    assert_eq!(
+        c.common.atol,
+        Tolerance::Scaled(ScaledTolerance { scaled: 1e-3 })
+    );
+}
+
+#[test]
+fn a_simulator_resolves_the_scaled_tolerance_against_its_model() {
+    let model = paper("paper_flex_defaults.yaml");
+    let scale = model.state_scale();
+    let n = model.dof();
+    let (q0, v0) = (DVector::zeros(n), DVector::zeros(n));
+    let run = |cfg: &flexkane_integrators::IntegratorConfig| {
+        let mut sim = Simulator::new(RobotSystem::new(&model), cfg, &q0, &v0).unwrap();
+        let r = sim.advance_to(1.0);
+        assert!(r.status.is_completed(), "{:?}", r.status);
+        (sim.state().clone(), sim.stats().accepted_steps)
+    };
+    let scaled = default_integrator();
+    let mut per = scaled.clone();
+    per.common.atol = Tolerance::PerComponent(scale.iter().map(|s| 1e-3 * s).collect());
+    let (a, steps_a) = run(&scaled);
+    let (b, steps_b) = run(&per);
+    assert_eq!(steps_a, steps_b);
+    assert_eq!(a, b);
+    // Link 1 (0.26 m) and link 2 (0.17 m) of the paper robot; angles get link 2's.
+    let link = |name: &str| {
+        let b = model.bodies.iter().position(|b| b.name == name).unwrap();
+        scale[model.bodies[b].mode_coords.0]
+    };
+    let (s1, s2) = (link("link1"), link("link2"));
+    println!("paper robot scales: link1 {s1:.4} m, link2 {s2:.4} m");
+    assert!((s1 - 0.263).abs() < 0.005 && (s2 - 0.173).abs() < 0.005);
+    assert_eq!(scale[model.coordinates.index("joint1").unwrap()], s2);
+    assert_eq!(scale[n + model.coordinates.index("joint1").unwrap()], s2);
+}
+
+#[test]
+fn the_scale_follows_gravity_and_defaults_to_the_earths_in_space() {
+    let mut model = paper("paper_flex_defaults.yaml");
+    let earth = model.state_scale();
+    model.gravity = Vector3::new(0.0, 0.0, -0.981);
+    let tenth = model.state_scale();
+    for (e, t) in earth.iter().zip(&tenth) {
+        assert!((t / e - 0.1).abs() < 1e-12, "{t} vs {e}");
+    }
+    model.gravity = Vector3::zeros();
+    let space = model.state_scale();
+    for (e, s) in earth.iter().zip(&space) {
+        let expected = e * flexkane::model::STANDARD_GRAVITY / 9.81;
+        assert!((s - expected).abs() < 1e-12 * expected, "{s} vs {expected}");
+    }
+}
+
+#[test]
+fn a_model_without_flexible_links_keeps_the_former_absolute_tolerance() {
+    let model = paper("paper_flex.yaml");
+    assert!(model.flexible_bodies().count() > 0);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let rigid = flexkane::io::load_robot(
+        &root.join("robots/ur5_flex/ur5.urdf"),
+        &flexkane::io::LoadOptions::default(),
+    )
+    .unwrap()
+    .model;
+    let s = rigid.state_scale();
+    assert_eq!(s.len(), 2 * rigid.dof());
+    assert!(s.iter().all(|x| *x == flexkane::model::RIGID_STATE_SCALE));
+    assert!((1e-3 * flexkane::model::RIGID_STATE_SCALE - 1e-8).abs() < 1e-20);
+}
