@@ -29,7 +29,9 @@ mod scale;
 pub use builder::{line_mass_inertia, BodySpec, ModelBuilder};
 pub use coordinates::{CoordKind, CoordinateLayout};
 pub use geometry::{GeometryModel, GeometryObject, GeometryRole, Shape};
-pub use modal::{BeamKinematics, BeamModes, ModeFunction, ModeShape, QuarticForms, TipLoad};
+pub use modal::{
+    AxisPoint, BeamKinematics, BeamModes, ModeFunction, ModeShape, QuarticForms, TipLoad,
+};
 pub use scale::{RIGID_STATE_SCALE, STANDARD_GRAVITY};
 
 use nalgebra::{Isometry3, Matrix3, Unit, Vector3};

@@ -417,6 +417,19 @@ pub fn composite_rule(length: f64, panels: usize, points: usize) -> (Vec<f64>, V
     (xs, ws)
 }
 
+/// A point of a beam's neutral axis with its shape data precomputed ([`BeamModes::axis_point`]).
+#[derive(Clone, Debug)]
+pub struct AxisPoint {
+    /// Arc length \[m\].
+    pub x: f64,
+    /// `φ_k(x)` [m per unit e_k].
+    pub values: Vec<f64>,
+    /// `φ_k′(x)` [rad per unit e_k].
+    pub slopes: Vec<f64>,
+    /// `H(x) = ∫₀ˣ φ′φ′ᵀ (d_j·d_k) dσ` [1/m] (empty for linear kinematics).
+    pub h: DMatrix<f64>,
+}
+
 /// Precomputed modal data of one flexible link, in its body frame.
 ///
 /// With `ρ` the mass per length, `r(x) = o + x a` the undeformed neutral-axis point and
@@ -970,6 +983,63 @@ impl BeamModes {
         d + self.axis * self.foreshortening(x, e)
     }
 
+    /// The configuration-independent data of the neutral-axis point at `x` \[m\] (clamped to
+    /// [0, L]), for evaluating its displacement and section rotation at many configurations
+    /// ([`BeamModes::displacement_at`], [`BeamModes::rotation_at`]: O(n²) per call instead of
+    /// the quadrature of [`BeamModes::foreshortening`]).
+    pub fn axis_point(&self, x: f64) -> AxisPoint {
+        let x = x.clamp(0.0, self.length);
+        let (values, slopes) = self
+            .shapes
+            .iter()
+            .map(|s| {
+                let (v, sl, _) = s.eval(x);
+                (v, sl)
+            })
+            .unzip();
+        let h = if !self.is_second_order() {
+            DMatrix::zeros(0, 0)
+        } else if x >= self.length {
+            self.geo_unit.clone()
+        } else {
+            self.geo_unit_to(x)
+        };
+        AxisPoint {
+            x,
+            values,
+            slopes,
+            h,
+        }
+    }
+
+    /// [`BeamModes::displacement`] at a precomputed point \[m\], body frame: the transverse
+    /// deflection and the foreshortening `−½ eᵀH(x)e` along the axis.
+    pub fn displacement_at(&self, p: &AxisPoint, e: &[f64]) -> Vector3<f64> {
+        let mut d = Vector3::zeros();
+        for (k, ek) in e.iter().enumerate() {
+            d += self.directions[k] * (p.values[k] * ek);
+        }
+        if p.h.nrows() == e.len() {
+            let mut u2 = 0.0;
+            for (j, ej) in e.iter().enumerate() {
+                for (k, ek) in e.iter().enumerate() {
+                    u2 += ej * p.h[(j, k)] * ek;
+                }
+            }
+            d += self.axis * (-0.5 * u2);
+        }
+        d
+    }
+
+    /// [`BeamModes::rotation`] at a precomputed point \[rad\].
+    pub fn rotation_at(&self, p: &AxisPoint, e: &[f64]) -> Vector3<f64> {
+        let mut r = Vector3::zeros();
+        for (k, ek) in e.iter().enumerate() {
+            r += self.axis.cross(&self.directions[k]) * (p.slopes[k] * ek);
+        }
+        r
+    }
+
     /// Small rotation vector of the cross-section at `x` \[rad\] for modal coordinates `e`.
     pub fn rotation(&self, x: f64, e: &[f64]) -> Vector3<f64> {
         let mut r = Vector3::zeros();
@@ -1082,6 +1152,32 @@ fn second_order_integrals(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A precomputed axis point gives the displacement and section rotation of the direct
+    /// evaluation (quadrature of the foreshortening at each call), inside the beam and at its tip,
+    /// for both kinematics.
+    #[test]
+    fn axis_points_equal_the_direct_evaluation() {
+        for kinematics in [BeamKinematics::SecondOrder, BeamKinematics::Linear] {
+            let mut beam = crate::model::Beam::along_x(1.3, 25.0, 1.7, 3, 2);
+            beam.flexural_rigidity_z = 40.0;
+            beam.kinematics = kinematics;
+            let m = BeamModes::new(&beam, TipLoad::default());
+            let e: Vec<f64> = (0..m.len())
+                .map(|k| 0.07 * (2.0 + k as f64).cos())
+                .collect();
+            for x in [0.0, 0.31, 0.9, 1.3] {
+                let p = m.axis_point(x);
+                let (a, b) = (m.displacement_at(&p, &e), m.displacement(x, &e));
+                assert!((a - b).norm() < 1e-14, "{kinematics:?} x = {x}: {a} vs {b}");
+                if kinematics == BeamKinematics::SecondOrder && x > 0.0 {
+                    assert!(a.dot(&m.axis) < 0.0, "foreshortening at {x}");
+                }
+                let (r, s) = (m.rotation_at(&p, &e), m.rotation(x, &e));
+                assert!((r - s).norm() < 1e-15, "{r} vs {s}");
+            }
+        }
+    }
 
     /// The packed quartic forms are the dense tensors' contractions, on a beam whose two
     /// direction blocks differ in size (3 y modes, 2 z modes, unequal EI): V₄ and its gradient

@@ -460,6 +460,14 @@ fn frame_kinematics(
     let mut sections = Vec::with_capacity(picked.len() * flex.len() * stations * 6);
     let mut data = crate::kane::Data::new(model);
     let mut q = DVector::zeros(model.dof());
+    let points: Vec<Vec<_>> = flex
+        .iter()
+        .map(|(_, m)| {
+            (0..stations)
+                .map(|s| m.axis_point(m.length * s as f64 / (stations - 1) as f64))
+                .collect()
+        })
+        .collect();
     for &r in picked {
         for (k, col) in q_index.iter().enumerate() {
             q[k] = col[r];
@@ -467,13 +475,12 @@ fn frame_kinematics(
         crate::kane::forward_kinematics(model, &mut data, &q)?;
         push_poses(model, &data, &mut poses);
         let qs = q.as_slice();
-        for (i, m) in flex {
+        for ((i, m), points) in flex.iter().zip(&points) {
             let (ms, mn) = model.bodies[*i].mode_coords;
             let e = &qs[ms..ms + mn];
-            for s in 0..stations {
-                let x = m.length * s as f64 / (stations - 1) as f64;
-                let d = m.displacement(x, e);
-                let rv = m.rotation(x, e);
+            for p in points {
+                let d = m.displacement_at(p, e);
+                let rv = m.rotation_at(p, e);
                 sections.extend([d.x, d.y, d.z, rv.x, rv.y, rv.z].map(|c| c as f32));
             }
         }
