@@ -92,12 +92,14 @@ class Simulator:
         self,
         model: Model,
         integrator: str = "radau5",
-        rtol: float = 1e-6,
-        atol: float = 1e-8,
+        rtol: float = 1e-3,
+        atol: Optional[float] = None,
         step: Optional[float] = None,
         gravity: Optional[Sequence[float]] = None,
         motors_locked: bool = False,
-    ) -> None: ...
+    ) -> None:
+        """`atol=None`: 1e-3 of each state component's characteristic magnitude (the link's
+        deflection under its weight and what it carries), as `flexkane simulate` defaults to."""
     def reset(
         self,
         q: Optional[Union[_Vec, Mapping[str, float]]] = None,

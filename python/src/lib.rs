@@ -12,10 +12,10 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use flexkane::io::{load_robot, LoadError as RustLoadError, LoadOptions};
 use flexkane::kane::{self, Data, Motors};
-use flexkane::study::api::{self, Overrides, SimulateError};
 use flexkane::sim::scenario::Runner;
-use flexkane::study::track::{thresholds_exceeded, Thresholds, TrackPlan};
 use flexkane::sim::{actuated_coordinate, ControlRate, Scenario, ScenarioError};
+use flexkane::study::api::{self, Overrides, SimulateError};
+use flexkane::study::track::{thresholds_exceeded, Thresholds, TrackPlan};
 use flexkane::Model;
 use flexkane_integrators::{IntegratorConfig, Method, Stats, Tolerance};
 use nalgebra::{DVector, Vector3};
@@ -847,23 +847,28 @@ fn scenario_run(py: Python<'_>, path: &Path, model: &Model) -> PyResult<Scenario
 #[pymethods]
 impl PySimulator {
     /// A simulator at t = 0, q = 0, v = 0. `integrator`: a name of `flexkane integrators`;
-    /// `rtol`, `atol`: tolerances; `step`: fixed step [s] (adaptive methods then run at a
+    /// `rtol`, `atol`: tolerances (default: a scenario's, rtol 1e-3 and an absolute tolerance of
+    /// 1e-3 of each component's characteristic magnitude, `Model::state_scale`; a number sets
+    /// one atol for every component); `step`: fixed step [s] (adaptive methods then run at a
     /// constant step); `gravity` [m/s²] overrides the model's; `motors_locked` holds the motors.
     #[new]
-    #[pyo3(signature = (model, integrator="radau5", rtol=1e-6, atol=1e-8, step=None, gravity=None,
-        motors_locked=false))]
+    #[pyo3(signature = (model, integrator="radau5", rtol=flexkane::sim::scenario::DEFAULT_RTOL,
+        atol=None, step=None, gravity=None, motors_locked=false))]
     fn py_new(
         model: &PyModel,
         integrator: &str,
         rtol: f64,
-        atol: f64,
+        atol: Option<f64>,
         step: Option<f64>,
         gravity: Option<[f64; 3]>,
         motors_locked: bool,
     ) -> PyResult<Self> {
-        let mut config = IntegratorConfig::new(method(integrator)?);
+        let mut config = flexkane::sim::scenario::default_integrator();
+        config.method = method(integrator)?;
         config.common.rtol = rtol;
-        config.common.atol = Tolerance::Scalar(atol);
+        if let Some(a) = atol {
+            config.common.atol = Tolerance::Scalar(a);
+        }
         if let Some(h) = step {
             config.common.initial_step = Some(h);
             if config.method.is_adaptive() {

@@ -145,7 +145,8 @@ def test_the_lock_is_released_during_advance_to(paper):
             ticks.append(time.perf_counter())
             time.sleep(0.001)
 
-    sim = flexkane.Simulator(paper)
+    # Tight tolerances: a run long enough (about 0.2 s) to see the other thread tick.
+    sim = flexkane.Simulator(paper, rtol=1e-6, atol=1e-8)
     sim.reset(q={"joint2": -0.3})
     th = threading.Thread(target=count)
     th.start()
