@@ -38,7 +38,7 @@ def main():
     period = 1.0 / RATE
 
     def loop():
-        sim = flexkane.Simulator(model)
+        sim = flexkane.Simulator(model, rtol=1e-6, atol=1e-8)
         t0 = time.perf_counter()
         q, v = sim.q, sim.v
         for k in range(ticks):
@@ -50,7 +50,7 @@ def main():
         # The same calls without integration: zero-length advances (the tau of the first tick
         # held, so the integrator has nothing to do): the call, its arguments, the lock released
         # and taken again, the law, `sim.q` / `sim.v`.
-        sim = flexkane.Simulator(model)
+        sim = flexkane.Simulator(model, rtol=1e-6, atol=1e-8)
         q, v = sim.q, sim.v
         tau = kp * (target - q[idx]) - kd * v[idx]
         sim.advance_to(0.0, tau)
@@ -62,7 +62,7 @@ def main():
         return time.perf_counter() - t0
 
     def rust():
-        sim = flexkane.Simulator(model)
+        sim = flexkane.Simulator(model, rtol=1e-6, atol=1e-8)
         t0 = time.perf_counter()
         sim.track(ticks * period, flexkane.PD(**GAINS), rate=RATE, dt=0.01)
         return time.perf_counter() - t0, sim.stats, sim.q

@@ -37,13 +37,13 @@ def main():
         return kp * (target - q[idx]) - kd * v[idx]
 
     def run(controller):
-        sim = flexkane.Simulator(model)
+        sim = flexkane.Simulator(model, rtol=1e-6, atol=1e-8)
         t0 = time.perf_counter()
         r = sim.track(T_END, controller, rate=RATE, dt=0.01)
         return time.perf_counter() - t0, r, sim.stats
 
     def run_loop():
-        sim = flexkane.Simulator(model)
+        sim = flexkane.Simulator(model, rtol=1e-6, atol=1e-8)
         t0 = time.perf_counter()
         q, v = sim.q, sim.v
         for k in range(int(T_END * RATE)):
