@@ -501,6 +501,10 @@ CASES = {
                            desc="robots/paper/fall.yaml (motors free, joint1 0.2 rad/s), g = 0.981"),
     "soft_pendulum": dict(robot=PENDULUM, locked=False, planar=(0, 1, 0), g=-9.81, t_end=2.0, v0={},
                           desc="soft double pendulum released horizontal from rest, g = 9.81"),
+    # A quarter of g: the same swing (angles), twice as slow, tips 4.5x smaller (2 % of L): the
+    # small-amplitude regime, where the beam kinematics' truncation should not show.
+    "soft_pendulum_g4": dict(robot=PENDULUM, locked=False, planar=(0, 1, 0), g=-9.81 / 4, t_end=2.0, v0={},
+                             desc="soft double pendulum released horizontal from rest, g = 9.81/4"),
 }
 SAMPLE_DT = 0.01
 

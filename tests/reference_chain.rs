@@ -201,9 +201,9 @@ fn soft_pendulum_angles_within_2_percent_over_1_s() {
     );
 }
 
-/// Issue 11's target not reached yet: the soft pendulum's tips over 1 s (2.10 % and 2.03 % of
-/// the peaks with 3 modes per direction; 1.5 % and 1.8 % with 10, so about 1.8 % is the model's
-/// own floor for this swing, not the basis). Run with
+/// Issue 11's target not reached yet: the soft pendulum's tips over 1 s (2.09 % and 2.01 % of
+/// the peaks with 3 modes per direction; 1.5 % and 1.8 % with 16 on both links: a floor that
+/// grows with the amplitude, see `soft_pendulum_at_small_amplitude_converges_to_the_chain`). Run with
 /// `cargo test --release --test reference_chain -- --ignored` to see where it stands.
 #[test]
 #[ignore = "open: issue 11 target not reached (see the doc comment)"]
@@ -214,5 +214,52 @@ fn open_target_pendulum_tips() {
         &["tip.link1.z", "tip.link2.z"],
         1.0,
         2.0,
+    );
+}
+
+/// The soft pendulum in the small-amplitude regime: a quarter of g gives the same swing (the
+/// angles), twice as slow, with tips 4.5× smaller (2 % of the length). With 8 modes per
+/// direction on both links the model is within 0.21 / 0.20 % of the chain over the 2 s (the
+/// reference's own error: 0.03 / 0.08 %), while at full gravity (tips 10 % of the length) even
+/// 16 modes stay 1.5 / 1.8 % off: what remains there grows with the amplitude (the next order of
+/// the beam kinematics, issue 11 note), it is neither the reference nor the basis. With the
+/// default 3 modes at g/4: 2.4 / 1.6 % (the clamped basis converges slowly on a free pin).
+#[test]
+fn soft_pendulum_at_small_amplitude_converges_to_the_chain() {
+    let flex = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/soft_pendulum/soft_pendulum_flex.yaml"),
+    )
+    .unwrap()
+    .replace("modes: 3", "modes: 8");
+    assert_eq!(
+        flex.matches("modes: 8").count(),
+        2,
+        "both links get 8 modes"
+    );
+    let path = std::env::temp_dir().join(format!("flexkane_pendulum8_{}.yaml", std::process::id()));
+    std::fs::write(&path, flex).unwrap();
+    let ours = simulate(
+        "pendulum_g4",
+        &[
+            "robots/soft_pendulum/soft_pendulum.urdf",
+            "--flex",
+            path.to_str().unwrap(),
+            "--gravity",
+            "0,0,-2.4525",
+            "--t-end",
+            "2",
+            "--rtol",
+            "1e-7",
+            "--atol",
+            "1e-9",
+        ],
+    );
+    let _ = std::fs::remove_file(&path);
+    check(
+        "soft_pendulum_g4",
+        &ours,
+        &["joint1", "joint2", "tip.link1.z", "tip.link2.z"],
+        2.0,
+        0.4,
     );
 }
