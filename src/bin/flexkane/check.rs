@@ -184,7 +184,7 @@ fn to_text(r: &LoadedRobot) -> String {
     }
     let flex: Vec<_> = m.flexible_bodies().collect();
     let _ = writeln!(s, "\nflexible links ({}):", flex.len());
-    for (_, b) in &flex {
+    for (bi, b) in &flex {
         let (Some(beam), Some(modes)) = (&b.beam, &b.modes) else {
             continue;
         };
@@ -218,6 +218,14 @@ fn to_text(r: &LoadedRobot) -> String {
             "",
             if f.is_empty() { "-".to_string() } else { f.join(", ") }
         );
+        if let Some([dy, dz]) = m.characteristic_deflection(*bi) {
+            let _ = writeln!(
+                s,
+                "  {:<20} deflection scale y {dy:.4e} z {dz:.4e} m (g·(ρA L⁴/8EI + m_out L³/3EI), m_out {} kg; the default atol is 1e-3 of it)",
+                "",
+                m.outboard_mass(*bi)
+            );
+        }
     }
     let (nm, nj, nq) = counts(m);
     let _ = writeln!(
@@ -288,8 +296,9 @@ fn to_json(r: &LoadedRobot) -> Value {
         .collect();
     let flexible: Vec<Value> = m
         .flexible_bodies()
-        .filter_map(|(_, b)| {
+        .filter_map(|(bi, b)| {
             let (beam, modes) = (b.beam.as_ref()?, b.modes.as_ref()?);
+            let scale = m.characteristic_deflection(bi);
             Some(json!({
                 "name": b.name,
                 "length": beam.length,
@@ -305,6 +314,8 @@ fn to_json(r: &LoadedRobot) -> Value {
                 "kinematics": beam.kinematics,
                 "axis": [modes.axis.x, modes.axis.y, modes.axis.z],
                 "frequencies_hz": modes.frequencies.iter().map(|w| hz(*w)).collect::<Vec<_>>(),
+                "outboard_mass": m.outboard_mass(bi),
+                "deflection_scale_m": scale,
             }))
         })
         .collect();
