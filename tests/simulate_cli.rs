@@ -505,3 +505,51 @@ fn ctrl_c_stops_simulate_and_track_cleanly() {
     let t = summary["final_time"].as_f64().unwrap();
     assert!(t > 0.0 && t < 5000.0 && rows > 20, "t = {t}, {rows} rows");
 }
+
+/// `--atol-scaled F` runs with the absolute tolerance F of each state component's magnitude
+/// (recorded as `{"scaled": F}`), a tighter F takes more steps, and it cannot be combined with
+/// `--atol` (a usage error, exit 2).
+#[test]
+fn atol_scaled_sets_the_model_scaled_tolerance() {
+    let urdf = root().join("robots/paper/paper.urdf");
+    let flex = root().join("robots/paper/paper_flex_defaults.yaml");
+    let steps = |f: &str| {
+        let dir = tmp(&format!("atol_scaled_{f}"));
+        let (code, out, err) = run(&[
+            "simulate",
+            urdf.to_str().unwrap(),
+            "--flex",
+            flex.to_str().unwrap(),
+            "--motors-locked",
+            "--t-end",
+            "1",
+            "--atol-scaled",
+            f,
+            "--no-plots",
+            "--quiet",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{out}\n{err}");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(
+            s["inputs"]["overrides"]["atol"]["scaled"].as_f64(),
+            Some(f.parse().unwrap())
+        );
+        s["integrator"]["accepted_steps"].as_u64().unwrap()
+    };
+    let (loose, tight) = (steps("1e-3"), steps("1e-5"));
+    assert!(tight > loose, "{tight} vs {loose}");
+    let (code, _, err) = run(&[
+        "simulate",
+        urdf.to_str().unwrap(),
+        "--atol",
+        "1e-8",
+        "--atol-scaled",
+        "1e-3",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("cannot be used with"), "{err}");
+}

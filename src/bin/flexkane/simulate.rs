@@ -50,9 +50,13 @@ pub struct RunOverrides {
     /// Relative tolerance.
     #[arg(long)]
     pub rtol: Option<f64>,
-    /// Absolute tolerance.
-    #[arg(long)]
+    /// Absolute tolerance, one value for every state component [m, rad, per s].
+    #[arg(long, conflicts_with = "atol_scaled")]
     pub atol: Option<f64>,
+    /// Absolute tolerance as a fraction of each state component's characteristic magnitude
+    /// (a link's deflection under its weight and what it carries; the default is 1e-3).
+    #[arg(long = "atol-scaled", value_name = "F")]
+    pub atol_scaled: Option<f64>,
     /// Fixed step [s] (fixed-step methods; makes adaptive ones run at a constant step).
     #[arg(long, value_name = "H")]
     pub step: Option<f64>,
@@ -102,6 +106,11 @@ impl RunOverrides {
         if let Some(a) = self.atol {
             s.integrator.common.atol = Tolerance::Scalar(a);
             o.insert("atol".into(), json!(a));
+        }
+        if let Some(f) = self.atol_scaled {
+            s.integrator.common.atol =
+                Tolerance::Scaled(flexkane_integrators::ScaledTolerance { scaled: f });
+            o.insert("atol".into(), json!({ "scaled": f }));
         }
         if let Some(h) = self.step {
             s.integrator.common.initial_step = Some(h);
