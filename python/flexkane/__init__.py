@@ -135,11 +135,14 @@ def simulate(
     out: Optional[PathArg] = None,
     plots: bool = True,
     package_paths: Iterable[PathArg] = (),
+    atol_scaled: Optional[float] = None,
 ) -> Result:
     """Run a scenario YAML or a URDF as ``flexkane simulate`` does and return its rows.
 
     Keyword arguments are the CLI's overrides: ``t_end`` [s], ``integrator`` (a name of
-    ``flexkane integrators``), ``rtol``, ``atol``, ``step`` (fixed step [s]), ``dt`` (sample
+    ``flexkane integrators``), ``rtol``, ``atol`` (one value for every component) or
+    ``atol_scaled`` (a fraction of each component's characteristic magnitude, the CLI's
+    ``--atol-scaled``; the default is 1e-3), ``step`` (fixed step [s]), ``dt`` (sample
     interval [s]), ``flex`` (flexibility YAML), ``motors_locked``, ``gravity`` [m/s²],
     ``set={coordinate: value}`` (initial q [rad, m]), ``tau={joint: value}`` (constant torque
     [N·m]). Files (``states.csv``, ``summary.json`` and, unless ``plots=False``, the plots) are
@@ -165,6 +168,7 @@ def simulate(
         out=out,
         plots=plots,
         package_paths=[str(p) for p in package_paths],
+        atol_scaled=atol_scaled,
     )
     result = Result(columns, values, json.loads(summary_json), files)
     if result.summary.get("stop", {}).get("kind") != "completed":

@@ -563,7 +563,7 @@ fn method(name: &str) -> PyResult<Method> {
 #[pyfunction]
 #[pyo3(signature = (path, t_end=None, integrator=None, rtol=None, atol=None, step=None, dt=None,
     flex=None, motors_locked=false, gravity=None, set=None, tau=None, out=None, plots=true,
-    package_paths=Vec::new()))]
+    package_paths=Vec::new(), atol_scaled=None))]
 #[allow(clippy::too_many_arguments)]
 fn _simulate<'py>(
     py: Python<'py>,
@@ -582,7 +582,14 @@ fn _simulate<'py>(
     out: Option<PathBuf>,
     plots: bool,
     package_paths: Vec<PathBuf>,
+    atol_scaled: Option<f64>,
 ) -> PyResult<SimulateOutput<'py>> {
+    if atol.is_some() && atol_scaled.is_some() {
+        return Err(PyValueError::new_err(
+            "give atol (one value for every component) or atol_scaled (a fraction of each \
+             component's scale), not both",
+        ));
+    }
     let o = Overrides {
         flex,
         package_paths,
@@ -590,6 +597,7 @@ fn _simulate<'py>(
         integrator: integrator.map(method).transpose()?,
         rtol,
         atol,
+        atol_scaled,
         step,
         dt,
         set: pairs(set)?,

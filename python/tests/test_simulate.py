@@ -67,6 +67,16 @@ def test_urdf_run_with_every_override_equals_the_cli(cli, tmp_path):
     )
 
 
+def test_atol_scaled_equals_the_cli_and_excludes_atol(cli, tmp_path):
+    r, _ = assert_same_as_cli(
+        cli, tmp_path, PAPER_URDF, ["--flex", PAPER_FLEX, "--t-end", "0.3", "--atol-scaled", "1e-5"],
+        flex=PAPER_FLEX, t_end=0.3, atol_scaled=1e-5,
+    )
+    assert r.summary["inputs"]["overrides"]["atol"] == {"scaled": 1e-5}
+    with pytest.raises(ValueError, match="not both"):
+        flexkane.simulate(PAPER_URDF, flex=PAPER_FLEX, t_end=0.1, atol=1e-8, atol_scaled=1e-3)
+
+
 def test_fixed_step_and_locked_motors_equal_the_cli(cli, tmp_path):
     assert_same_as_cli(
         cli, tmp_path, ROBOTS / "paper" / "fall.yaml",

@@ -35,6 +35,9 @@ pub struct Overrides {
     pub rtol: Option<f64>,
     /// `--atol` (scalar).
     pub atol: Option<f64>,
+    /// `--atol-scaled`: the absolute tolerance as a fraction of each state component's
+    /// characteristic magnitude (`Model::state_scale`) \[-\]; replaces `atol` when both are set.
+    pub atol_scaled: Option<f64>,
     /// `--step`: fixed step \[s\] (adaptive methods then run at a constant step).
     pub step: Option<f64>,
     /// `--dt`: output sample interval \[s\].
@@ -92,6 +95,11 @@ pub fn scenario_with_overrides(input: &Path, o: &Overrides) -> Result<Overridden
     if let Some(a) = o.atol {
         s.integrator.common.atol = Tolerance::Scalar(a);
         rec.insert("atol".into(), json!(a));
+    }
+    if let Some(f) = o.atol_scaled {
+        s.integrator.common.atol =
+            Tolerance::Scaled(flexkane_integrators::ScaledTolerance { scaled: f });
+        rec.insert("atol".into(), json!({ "scaled": f }));
     }
     if let Some(h) = o.step {
         s.integrator.common.initial_step = Some(h);
