@@ -60,24 +60,11 @@ pub struct Overrides {
 /// `summary.json` (`inputs.overrides`).
 pub type Overridden = (Scenario, Option<PathBuf>, Map<String, Value>);
 
-/// Build the scenario of `input` (a scenario YAML, or a `.urdf` run with the default scenario:
-/// released from rest under gravity, 5 s, Radau5, outputs in `out/<stem>`) with the overrides
-/// applied and validated, exactly as `flexkane simulate` does.
-pub fn scenario_with_overrides(input: &Path, o: &Overrides) -> Result<Overridden, ScenarioError> {
-    let is_urdf = input.extension().and_then(|e| e.to_str()) == Some("urdf");
-    let (mut s, path) = if is_urdf {
-        let mut s = Scenario::for_robot(input, o.flex.as_deref());
-        s.output.dir = PathBuf::from("out").join(input.file_stem().unwrap_or_default());
-        (s, None)
-    } else {
-        (Scenario::from_file(input)?, Some(input.to_path_buf()))
-    };
-    let mut rec = Map::new();
-    if let (Some(f), false) = (&o.flex, is_urdf) {
-        s.flexibility = Some(f.clone());
-        rec.insert("flexibility".into(), json!(f));
-    }
-    s.package_paths.extend(o.package_paths.iter().cloned());
+/// Apply the run overrides of `o` (everything but `flex` and `package_paths`, which depend on
+/// the input) to `s`, recording each in `rec` as `summary.json`'s `inputs.overrides` does
+/// (`no_plots` is applied but not recorded: the CLI records it as `plots: false`). The one
+/// implementation behind `flexkane simulate`, `flexkane track` and [`simulate`].
+pub fn apply_run_overrides(s: &mut Scenario, o: &Overrides, rec: &mut Map<String, Value>) {
     if let Some(t) = o.t_end {
         s.duration = t;
         rec.insert("t_end".into(), json!(t));
@@ -135,6 +122,27 @@ pub fn scenario_with_overrides(input: &Path, o: &Overrides) -> Result<Overridden
     if o.no_plots {
         s.output.plots = false;
     }
+}
+
+/// Build the scenario of `input` (a scenario YAML, or a `.urdf` run with the default scenario:
+/// released from rest under gravity, 5 s, Radau5, outputs in `out/<stem>`) with the overrides
+/// applied and validated, exactly as `flexkane simulate` does.
+pub fn scenario_with_overrides(input: &Path, o: &Overrides) -> Result<Overridden, ScenarioError> {
+    let is_urdf = input.extension().and_then(|e| e.to_str()) == Some("urdf");
+    let (mut s, path) = if is_urdf {
+        let mut s = Scenario::for_robot(input, o.flex.as_deref());
+        s.output.dir = PathBuf::from("out").join(input.file_stem().unwrap_or_default());
+        (s, None)
+    } else {
+        (Scenario::from_file(input)?, Some(input.to_path_buf()))
+    };
+    let mut rec = Map::new();
+    if let (Some(f), false) = (&o.flex, is_urdf) {
+        s.flexibility = Some(f.clone());
+        rec.insert("flexibility".into(), json!(f));
+    }
+    s.package_paths.extend(o.package_paths.iter().cloned());
+    apply_run_overrides(&mut s, o, &mut rec);
     s.validate(path.as_deref().unwrap_or(Path::new("command line")))?;
     Ok((s, path, rec))
 }

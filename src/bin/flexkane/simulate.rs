@@ -5,8 +5,9 @@ use std::process::ExitCode;
 
 use clap::Args;
 use flexkane::sim::{Scenario, ScenarioError};
+use flexkane::study::api::{apply_run_overrides, Overrides};
 use flexkane::study::job::{run_scenario, JobError, JobOptions};
-use flexkane_integrators::{Method, Tolerance};
+use flexkane_integrators::Method;
 use nalgebra::Vector3;
 use serde_json::{json, Map, Value};
 
@@ -87,64 +88,27 @@ pub struct RunOverrides {
 }
 
 impl RunOverrides {
-    /// Apply the overrides to `s`, recording each in `o`.
+    /// Apply the overrides to `s`, recording each in `o` (the library's
+    /// [`apply_run_overrides`], plus `plots: false` for `--no-plots`).
     pub fn apply(&self, s: &mut Scenario, o: &mut Map<String, Value>) {
-        if let Some(t) = self.t_end {
-            s.duration = t;
-            o.insert("t_end".into(), json!(t));
-        }
-        if let Some(m) = self.integrator {
-            let common = s.integrator.common.clone();
-            s.integrator = flexkane_integrators::IntegratorConfig::new(m);
-            s.integrator.common = common;
-            o.insert("integrator".into(), json!(m.name()));
-        }
-        if let Some(r) = self.rtol {
-            s.integrator.common.rtol = r;
-            o.insert("rtol".into(), json!(r));
-        }
-        if let Some(a) = self.atol {
-            s.integrator.common.atol = Tolerance::Scalar(a);
-            o.insert("atol".into(), json!(a));
-        }
-        if let Some(f) = self.atol_scaled {
-            s.integrator.common.atol =
-                Tolerance::Scaled(flexkane_integrators::ScaledTolerance { scaled: f });
-            o.insert("atol".into(), json!({ "scaled": f }));
-        }
-        if let Some(h) = self.step {
-            s.integrator.common.initial_step = Some(h);
-            if s.integrator.method.is_adaptive() {
-                s.integrator.common.fixed_step = true;
-            }
-            o.insert("step".into(), json!(h));
-        }
-        if let Some(d) = self.dt {
-            s.output.dt = d;
-            o.insert("dt".into(), json!(d));
-        }
-        for (n, v) in &self.set {
-            s.initial.q.insert(n.clone(), *v);
-            o.insert(format!("set.{n}"), json!(v));
-        }
-        for (n, v) in &self.tau {
-            s.inputs.torques.insert(n.clone(), *v);
-            o.insert(format!("tau.{n}"), json!(v));
-        }
-        if self.motors_locked {
-            s.inputs.motors = flexkane::sim::scenario::MotorMode::Locked;
-            o.insert("motors".into(), json!("locked"));
-        }
-        if let Some(g) = self.gravity {
-            s.gravity = Some([g.x, g.y, g.z]);
-            o.insert("gravity".into(), json!([g.x, g.y, g.z]));
-        }
-        if let Some(d) = &self.out {
-            s.output.dir = d.clone();
-            o.insert("out".into(), json!(d));
-        }
+        let overrides = Overrides {
+            t_end: self.t_end,
+            integrator: self.integrator,
+            rtol: self.rtol,
+            atol: self.atol,
+            atol_scaled: self.atol_scaled,
+            step: self.step,
+            dt: self.dt,
+            set: self.set.clone(),
+            tau: self.tau.clone(),
+            motors_locked: self.motors_locked,
+            gravity: self.gravity.map(|g| [g.x, g.y, g.z]),
+            out: self.out.clone(),
+            no_plots: self.no_plots,
+            ..Overrides::default()
+        };
+        apply_run_overrides(s, &overrides, o);
         if self.no_plots {
-            s.output.plots = false;
             o.insert("plots".into(), json!(false));
         }
     }
