@@ -9,21 +9,17 @@
 //! space; (4) a model without flexible links gets 1e-5, i.e. the former atol 1e-8. The accuracy
 //! of the defaults against the converged reference is `tests/reference_chain.rs`, which runs
 //! them.
-use std::path::Path;
+mod common;
 
 use flexkane::sim::{scenario::default_integrator, RobotSystem, Simulator};
 use flexkane_integrators::{Method, ScaledTolerance, Tolerance};
 use nalgebra::{DVector, Vector3};
 
 fn paper(flex: &str) -> flexkane::Model {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let opts = flexkane::io::LoadOptions {
-        flexibility: Some(root.join("robots/paper").join(flex)),
-        ..Default::default()
-    };
-    flexkane::io::load_robot(&root.join("robots/paper/paper.urdf"), &opts)
-        .unwrap()
-        .model
+    common::bundled(
+        "robots/paper/paper.urdf",
+        Some(&format!("robots/paper/{flex}")),
+    )
 }
 
 #[test]
@@ -89,13 +85,7 @@ fn the_scale_follows_gravity_and_defaults_to_the_earths_in_space() {
 fn a_model_without_flexible_links_keeps_the_former_absolute_tolerance() {
     let model = paper("paper_flex.yaml");
     assert!(model.flexible_bodies().count() > 0);
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let rigid = flexkane::io::load_robot(
-        &root.join("robots/ur5_flex/ur5.urdf"),
-        &flexkane::io::LoadOptions::default(),
-    )
-    .unwrap()
-    .model;
+    let rigid = common::bundled("robots/ur5_flex/ur5.urdf", None);
     let s = rigid.state_scale();
     assert_eq!(s.len(), 2 * rigid.dof());
     assert!(s.iter().all(|x| *x == flexkane::model::RIGID_STATE_SCALE));
