@@ -4,7 +4,8 @@
 //! joints), and chains of N flexible links on flexible joints (2 modes per direction),
 //! N = 2 … 48. Figures are recorded in the README. Group `forward_dynamics_aba`: the composite
 //! path against the articulated-body algorithm on the chains (N = 2 … 96) and the paper robot,
-//! with the right-hand side alone (`rhs_only`: positions, bias pass, elastic forces) for scale.
+//! with the right-hand side alone (`rhs_only`: positions, bias pass, elastic forces) for scale,
+//! and the paper robot from its files with 64 modes per direction (262 coordinates).
 #[path = "../tests/common/mod.rs"]
 mod common;
 
@@ -123,6 +124,7 @@ fn bench(c: &mut Criterion) {
             Some("robots/paper/paper_flex.yaml"),
         ),
     ));
+    models.push(("paper_files_64modes".into(), common::paper_files_modes(64)));
     for (name, model) in &models {
         let mut data = Data::new(model);
         let mut aba = kane::AbaData::new(model);

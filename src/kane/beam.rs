@@ -97,7 +97,9 @@ impl FlexState {
             hk: vec![Vector3::zeros(); n],
             w: vec![Matrix3::zeros(); n],
             trw: vec![0.0; n],
-            r: DMatrix::zeros(n, n),
+            r: DMatrix::from_fn(n, n, |j, k| {
+                modes.mass[(j, k)] * modes.directions[j].dot(&modes.directions[k])
+            }),
             a: DMatrix::zeros(n, n),
             r0: DMatrix::from_fn(n, n, |j, k| {
                 modes.mass[(j, k)] * modes.directions[j].dot(&modes.directions[k])
@@ -130,14 +132,15 @@ impl FlexState {
         let (_, mc, io) = *rigid;
         // Linear parts (the paper's eq. 6 kinematics).
         let (s, pe, dm) = self.linear_sums(modes, mc, e);
-        self.r.copy_from(&self.r0);
         if !modes.is_second_order() {
+            // r = r0 is constant (set by `new`).
             self.linear_partials(modes);
             self.s = s;
             self.istar = deformed_inertia(io, pe, dm);
             return;
         }
         // Second-order (foreshortening) parts.
+        self.r.copy_from(&self.r0);
         let (gamma0, gamma1) = self.quadratic_sums(modes, e);
         self.cubic_sums(modes, e);
         let q4sum = self.quartic_sums(modes, e);
@@ -168,9 +171,18 @@ impl FlexState {
         let mut dm = Matrix3::zeros();
         for k in 0..n {
             let col = &mass[k * n..(k + 1) * n];
+            // The modes of one block share their direction: y_k = Σ_blocks d_B Σ_{j∈B} m_jk e_j.
             let mut y = Vector3::zeros();
-            for ((d, &m), &ej) in dirs.iter().zip(col).zip(e) {
-                y += d * (m * ej);
+            let mut j = 0;
+            while j < n {
+                let b = modes.blocks[j].clone();
+                let x: f64 = col[b.clone()]
+                    .iter()
+                    .zip(&e[b.clone()])
+                    .map(|(m, e)| m * e)
+                    .sum();
+                y += dirs[j] * x;
+                j = b.end;
             }
             self.y[k] = y;
             s += modes.first_moment[k] * e[k];

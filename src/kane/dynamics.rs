@@ -249,12 +249,15 @@ fn add_elastic(model: &Model, q: &DVector<f64>, v: &DVector<f64>, out: &mut DVec
         }
         let (ms, mn) = b.mode_coords;
         if let Some(modes) = b.modes.as_ref().filter(|_| mn > 0) {
+            // K is symmetric and zero between directions (column k over k's block, contiguous);
+            // the modal damping is diagonal (`BeamModes::damping`).
+            let (e, ed) = (&q.as_slice()[ms..ms + mn], &v.as_slice()[ms..ms + mn]);
+            let kmat = modes.stiffness.as_slice();
             for k in 0..mn {
-                let mut s = 0.0;
-                for j in 0..mn {
-                    s += modes.stiffness[(k, j)] * q[ms + j] + modes.damping[(k, j)] * v[ms + j];
-                }
-                out[ms + k] += s;
+                let b = modes.blocks[k].clone();
+                let col = &kmat[k * mn + b.start..k * mn + b.end];
+                let s: f64 = col.iter().zip(&e[b]).map(|(kk, x)| kk * x).sum();
+                out[ms + k] += s + modes.damping[(k, k)] * ed[k];
             }
             // The exact curvature's quartic correction (second-order kinematics only).
             modes.curvature_correction(

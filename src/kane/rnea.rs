@@ -345,6 +345,8 @@ fn flexible_inertia(
     let mut wdot = Matrix3::zeros();
     let mut hdd = -tv;
     let w2 = omega.norm_squared();
+    let accelerated = edd.iter().any(|x| *x != 0.0);
+    let mass = modes.mass.as_slice();
     for k in 0..mn {
         let (ekd, ekdd) = (ed[k], edd[k]);
         let et = fs.et[k];
@@ -353,17 +355,30 @@ fn flexible_inertia(
         hdot_sum += fs.trw[k] * ekd;
         wdot += fs.w[k] * ekd;
         hdd += fs.hk[k] * ekdd;
-        // Eq. 33, own modal inertia force: ∫ψ_k·a_p dm.
+        // Eq. 33, own modal inertia force: ∫ψ_k·a_p dm. Σ_j m_jk ė_j d_j × d_k over the other
+        // blocks (the modes of k's block share its direction), block by block.
         let dk = modes.directions[k];
+        let col = &mass[k * mn..(k + 1) * mn];
         let mut y1 = Vector3::zeros();
-        let mut rr = 0.0;
-        for j in 0..mn {
-            let mjk = modes.mass[(j, k)];
-            if mjk != 0.0 {
-                y1 += modes.directions[j] * (mjk * ed[j]);
+        let mut j = 0;
+        while j < mn {
+            let b = modes.blocks[j].clone();
+            if b != modes.blocks[k] {
+                let x: f64 = col[b.clone()]
+                    .iter()
+                    .zip(&ed[b.clone()])
+                    .map(|(m, v)| m * v)
+                    .sum();
+                y1 += modes.directions[j] * x;
             }
-            rr += fs.r[(j, k)] * edd[j];
+            j = b.end;
         }
+        let rr = if accelerated {
+            let rcol = &fs.r.as_slice()[k * mn..(k + 1) * mn];
+            rcol.iter().zip(edd).map(|(r, a)| r * a).sum()
+        } else {
+            0.0
+        };
         let cor = y1.cross(&dk) + fs.coriolis_extra(modes, k, ed);
         pass[k] += et.dot(&acc) + fs.hk[k].dot(&alpha) + omega.dot(&(fs.w[k] * omega))
             - w2 * fs.trw[k]

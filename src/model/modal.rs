@@ -465,7 +465,8 @@ pub struct BeamModes {
     /// Modal stiffness ∫EI φ_j'' φ_k'' dx [N/m] (zero between different directions).
     pub stiffness: DMatrix<f64>,
     /// Modal damping matrix [N·s/m]: `2 ζ ω_k m_kk` on the diagonal (ω_k the mode's own
-    /// frequency, [`BeamModes::frequencies`]).
+    /// frequency, [`BeamModes::frequencies`]); diagonal, and the dynamics reads only its
+    /// diagonal.
     pub damping: DMatrix<f64>,
     /// ∫ φ_j' φ_k' dx [1/m] (same direction).
     pub geo_unit: DMatrix<f64>,

@@ -249,3 +249,34 @@ pub fn flexible_chain(n: usize) -> Model {
     }
     b.build().unwrap()
 }
+
+/// The paper robot from its own files (`robots/paper/paper.urdf`, `paper_flex.yaml`: linear
+/// kinematics, clamped-free shapes, flexible joints) with `modes` per bending direction on both
+/// flexible links instead of the file's 2: the many-modes convergence studies (issue 16's
+/// 64-mode case).
+pub fn paper_files_modes(modes: usize) -> Model {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("robots/paper/paper_flex.yaml")).unwrap();
+    let edited = text.replace("modes: 2 ", &format!("modes: {modes} "));
+    assert_eq!(
+        edited.matches(&format!("modes: {modes} ")).count(),
+        2,
+        "both links edited"
+    );
+    let path = std::env::temp_dir().join(format!(
+        "flexkane_paper_modes{modes}_{}_{:?}.yaml",
+        std::process::id(),
+        std::thread::current().id()
+    ));
+    std::fs::write(&path, edited).unwrap();
+    let opts = flexkane::io::LoadOptions {
+        flexibility: Some(path.clone()),
+        package_paths: vec![root.join("robots")],
+        require_meshes: false,
+    };
+    let model = flexkane::io::load_robot(&root.join("robots/paper/paper.urdf"), &opts)
+        .expect("paper robot")
+        .model;
+    let _ = std::fs::remove_file(&path);
+    model
+}
