@@ -142,6 +142,79 @@ fn agrees_on_the_paper_robot_with_many_modes() {
     }
 }
 
+/// Many modes on the linear kinematics: the flexible links are eliminated through their
+/// constant modal mass (`kane::MODAL_BLOCK_MIN_MODES`, Woodbury on the child's rank-6 image),
+/// free, with random prescribed coordinates (a body with one of its own prescribed falls back to
+/// the dense elimination) and with the motors locked. `M` is ill-conditioned here (cond·ε above
+/// 1e-10), so as in `agrees_on_long_chains_and_many_modes` the articulated-body accelerations
+/// must be as backward-stable as the Cholesky solve of the same system: the normwise backward
+/// error of the free rows within 4× Cholesky's.
+#[test]
+fn agrees_on_the_paper_files_with_many_modes_through_the_modal_block() {
+    for modes in [kane::MODAL_BLOCK_MIN_MODES / 2, 8, 32] {
+        let model = paper_files_modes(modes);
+        let mut aba = AbaData::new(&model);
+        let structured = aba.modal_block_bodies();
+        assert_eq!(
+            structured.len(),
+            2,
+            "{modes} modes/direction: {structured:?}"
+        );
+        let mut data = Data::new(&model);
+        let mut data2 = Data::new(&model);
+        let mut rng = Lcg(13);
+        let motors: Vec<(usize, f64)> = model
+            .bodies
+            .iter()
+            .filter_map(|b| b.motor_coord)
+            .map(|c| (c, 0.0))
+            .collect();
+        for case in 0..9 {
+            let (q, v, tau) = state(&model, &mut rng);
+            let pres = match case % 3 {
+                0 => Vec::new(),
+                1 => random_prescribed(&model, &mut rng),
+                _ => motors.clone(),
+            };
+            let r = kane::forward_dynamics_prescribed(&model, &mut data, &q, &v, &tau, &pres)
+                .unwrap()
+                .clone();
+            let a = kane::forward_dynamics_aba_prescribed(
+                &model, &mut data2, &mut aba, &q, &v, &tau, &pres,
+            )
+            .unwrap()
+            .clone();
+            let free: Vec<usize> = (0..model.dof())
+                .filter(|c| !pres.iter().any(|(p, _)| p == c))
+                .collect();
+            let be = |x: &DVector<f64>| {
+                let m = data.mass.select_rows(&free).select_columns(&free);
+                let f = DVector::from_fn(free.len(), |i, _| {
+                    let row = free[i];
+                    data.force[row]
+                        - pres
+                            .iter()
+                            .map(|&(p, ap)| data.mass[(row, p)] * ap)
+                            .sum::<f64>()
+                });
+                let xf = DVector::from_fn(free.len(), |i, _| x[free[i]]);
+                backward_error(&m, &f, &xf)
+            };
+            let (be_chol, be_aba) = (be(&r), be(&a));
+            println!(
+                "paper files, {modes} modes/direction ({} coordinates), {} prescribed: max|Δẍ|/max|ẍ| = {:.2e}; backward error Cholesky {be_chol:.1e}, ABA {be_aba:.1e}",
+                model.dof(),
+                pres.len(),
+                rel(&a, &r)
+            );
+            assert!(
+                be_aba <= 4.0 * be_chol + 1e-15,
+                "{modes} modes: {be_aba:e} vs {be_chol:e}"
+            );
+        }
+    }
+}
+
 #[test]
 fn agrees_on_the_mixed_tree() {
     for stiff in [false, true] {
@@ -468,7 +541,10 @@ fn allocation_free(mut f: impl FnMut()) -> bool {
 
 #[test]
 fn no_allocation_per_call() {
-    for (name, model) in robots().into_iter().chain([("tree", mixed_tree())]) {
+    for (name, model) in robots().into_iter().chain([
+        ("tree", mixed_tree()),
+        ("paper files, 8 modes (modal block)", paper_files_modes(8)),
+    ]) {
         let mut data = Data::new(&model);
         let mut aba = AbaData::new(&model);
         let mut rng = Lcg(1);

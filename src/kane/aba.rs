@@ -37,6 +37,11 @@
 //! `ÿ_i = (a_i, 0) + H_i z̈_i`. `D_i` is `(1 + m_i)²`, factored by a small dense Cholesky, so the
 //! cost is `O(Σ_i (6 + m_i)³)`: linear in the number of bodies.
 //!
+//! A body with many modes on the linear kinematics ([`super::MODAL_BLOCK_MIN_MODES`] or more,
+//! at most one child) is eliminated instead through its constant modal mass
+//! ([`super::aba_modal`]): `O(m_i²)` per body (three triangular solves with a factor computed
+//! once) rather than the `(1 + m_i)³` factorization of its `D_i`.
+//!
 //! A flexible joint's motor coordinate is decoupled in `M` (only its reflected rotor inertia on
 //! the diagonal): `ẍ_motor = f_motor / I`. A rigid drive's reflected rotor inertia adds to its
 //! joint entry of `D_i`.
@@ -52,6 +57,7 @@ use nalgebra::{DMatrix, DVector, Matrix6, Vector3, Vector6};
 
 use flexkane_integrators::linalg::{cholesky_leading_in_place, cholesky_solve_leading};
 
+use super::aba_modal::ModalBlock;
 use super::data::Data;
 use super::dynamics::DynamicsError;
 use crate::model::{JointKind, Model};
@@ -106,6 +112,11 @@ struct AbaBody {
     ba: Vector6<f64>,
     /// Accelerations `ÿ` of the body's own speeds (6 + nm).
     acc: DVector<f64>,
+    /// The structured elimination of a many-mode linear-kinematics body
+    /// ([`super::aba_modal`]), and whether this call uses it (none of its coordinates
+    /// prescribed).
+    modal: Option<ModalBlock>,
+    structured: bool,
 }
 
 impl AbaData {
@@ -170,6 +181,12 @@ impl AbaData {
                     pa: Matrix6::zeros(),
                     ba: Vector6::zeros(),
                     acc: DVector::zeros(n6),
+                    modal: if i == 0 {
+                        None
+                    } else {
+                        ModalBlock::new(model, i)
+                    },
+                    structured: false,
                 }
             })
             .collect();
@@ -179,6 +196,18 @@ impl AbaData {
             motors,
             prescribed: vec![false; model.dof()],
         }
+    }
+}
+
+impl AbaData {
+    /// Bodies (indices into `Model::bodies`) eliminated through their constant modal mass when
+    /// none of their coordinates is prescribed ([`super::MODAL_BLOCK_MIN_MODES`] modes or more,
+    /// linear kinematics, at most one child): their cost per call is `O(m²)` in their `m` modes
+    /// (three triangular solves), not `O(m³)`.
+    pub fn modal_block_bodies(&self) -> Vec<usize> {
+        (0..self.bodies.len())
+            .filter(|&i| self.bodies[i].modal.is_some())
+            .collect()
     }
 }
 
@@ -194,8 +223,9 @@ pub enum ForwardPath {
 
 /// Coordinates from which [`ForwardPath::for_model`] picks the articulated-body path. Measured
 /// (`benches/dynamics.rs`): a chain of 6 flexible links on flexible joints (36 coordinates) is
-/// where the two cross (14.9 µs composite, 13.2 µs ABA); the paper robot with 16 modes per
-/// direction (70 coordinates) already runs 41 µs against 35 µs; the UR5 with flexible links (20)
+/// where the two cross (14.9 µs composite, 13.2 µs ABA); the paper robot from its files with 16
+/// modes per direction (70 coordinates) runs 35 µs against 12 µs (its links through
+/// [`super::MODAL_BLOCK_MIN_MODES`]), with 6 (30) 6.5 µs against 5.8 µs; the UR5 with flexible links (20)
 /// and the paper robot (14–18) are faster by the composite path.
 pub const ABA_CROSSOVER_DOF: usize = 32;
 
@@ -284,11 +314,23 @@ pub fn forward_dynamics_aba_prescribed<'a>(
     let nb = model.bodies.len();
     // Body masses and parent maps.
     for i in 1..nb {
-        init_body(model, data, &mut aba.bodies[i], i);
+        let ab = &mut aba.bodies[i];
+        ab.structured = match ab.modal.as_mut() {
+            Some(mb) if !ab.coords.iter().any(|&g| aba.prescribed[g]) => {
+                mb.reset_child();
+                true
+            }
+            _ => false,
+        };
+        init_body(model, data, ab, i);
     }
     // Inward: articulated inertias, eliminating each body's free local coordinates.
     for i in (1..nb).rev() {
-        eliminate(model, data, &aba.prescribed, &mut aba.bodies[i])?;
+        if aba.bodies[i].structured {
+            eliminate_structured(model, data, &mut aba.bodies[i], i)?;
+        } else {
+            eliminate(model, data, &aba.prescribed, &mut aba.bodies[i])?;
+        }
         let parent = aba.bodies[i].parent;
         if parent > 0 {
             let (head, tail) = aba.bodies.split_at_mut(i);
@@ -307,7 +349,11 @@ pub fn forward_dynamics_aba_prescribed<'a>(
                 a6 += col * pacc[k];
             }
         }
-        accelerate(data, body, &a6);
+        if body.structured {
+            accelerate_structured(model, data, body, i, &a6);
+        } else {
+            accelerate(data, body, &a6);
+        }
     }
     Ok(&data.accel)
 }
@@ -328,7 +374,12 @@ fn init_body(model: &Model, data: &Data, ab: &mut AbaBody, i: usize) {
     let fs = data.flex[i].as_ref().filter(|_| nm > 0);
     let (s, istar) = fs.map_or((mc, io), |f| (f.s, f.istar));
     let p = &mut ab.p;
-    p.fill(0.0);
+    if ab.structured {
+        // Only the 6 × 6 block and the coupling columns are read (`super::aba_modal`).
+        p.view_mut((0, 0), (6, 6)).fill(0.0);
+    } else {
+        p.fill(0.0);
+    }
     for r in 0..3 {
         p[(r, r)] = m;
         for c in 0..3 {
@@ -351,8 +402,10 @@ fn init_body(model: &Model, data: &Data, ab: &mut AbaBody, i: usize) {
                 p[(3 + r, 6 + k)] = f.hk[k][r];
                 p[(6 + k, 3 + r)] = f.hk[k][r];
             }
-            for j in 0..nm {
-                p[(6 + j, 6 + k)] = f.r[(j, k)];
+            if !ab.structured {
+                for j in 0..nm {
+                    p[(6 + j, 6 + k)] = f.r[(j, k)];
+                }
             }
         }
     }
@@ -480,14 +533,7 @@ fn eliminate(
             ab.d[(fb, fa)] = ab.d[(fa, fb)];
         }
     }
-    let mut pa = Matrix6::zeros();
-    let mut ba = Vector6::zeros();
-    for r in 0..6 {
-        ba[r] = ab.bs[r];
-        for c in 0..6 {
-            pa[(r, c)] = ab.p[(r, c)];
-        }
-    }
+    let (mut pa, mut ba) = top_block(&ab.p, &ab.bs);
     if nf > 0 {
         cholesky_leading_in_place(&mut ab.d, nf)
             .map_err(|(j, pivot)| not_pd(model, ab.coords[ab.free[j]], pivot))?;
@@ -527,8 +573,32 @@ fn eliminate(
     Ok(())
 }
 
-/// `P_p += Φᵀ Pa Φ`, `b_p += Φᵀ ba`.
+/// `P_p += Φᵀ Pa Φ`, `b_p += Φᵀ ba` (a structured parent: the 6 × 6 block and bias, and the
+/// child's `Pa`, `ba`, `Pa Φ₆` for its Woodbury elimination).
 fn propagate_inward(child: &mut AbaBody, parent: &mut AbaBody) {
+    if parent.structured {
+        let mb = parent
+            .modal
+            .as_mut()
+            .expect("structured body has its modal block");
+        let mut phi6 = Matrix6::zeros();
+        for c in 0..6 {
+            phi6.set_column(c, &child.phi[c]);
+        }
+        let t = child.pa * phi6;
+        let add = phi6.transpose() * t;
+        let bb = phi6.transpose() * child.ba;
+        for c in 0..6 {
+            parent.b[c] += bb[c];
+            for r in 0..6 {
+                parent.p[(r, c)] += add[(r, c)];
+            }
+        }
+        mb.c = child.pa;
+        mb.cb = child.ba;
+        mb.cphi6 = t;
+        return;
+    }
     let w = 6 + child.np;
     for c in 0..w {
         child.t[c] = child.pa * child.phi[c];
@@ -544,6 +614,81 @@ fn propagate_inward(child: &mut AbaBody, parent: &mut AbaBody) {
             p[c + r * n] += x;
         }
         p[c + c * n] += child.phi[c].dot(tc);
+    }
+}
+
+/// The 6 × 6 block of `p` and the first six entries of `b` (the body-frame speeds' part).
+fn top_block(p: &DMatrix<f64>, b: &DVector<f64>) -> (Matrix6<f64>, Vector6<f64>) {
+    (
+        p.fixed_view::<6, 6>(0, 0).into_owned(),
+        b.fixed_rows::<6>(0).into_owned(),
+    )
+}
+
+/// [`eliminate`] for a structured body ([`super::aba_modal`]): none of its coordinates is
+/// prescribed in this call.
+fn eliminate_structured(
+    model: &Model,
+    data: &Data,
+    ab: &mut AbaBody,
+    i: usize,
+) -> Result<(), DynamicsError> {
+    let (p66, b6) = top_block(&ab.p, &ab.b);
+    let (ms, nm) = model.bodies[i].mode_coords;
+    let joint = ab
+        .joint
+        .as_ref()
+        .map(|(jc, s, rotor)| (s, *rotor, data.force[*jc]));
+    let mb = ab
+        .modal
+        .as_mut()
+        .expect("structured body has its modal block");
+    let (pa, ba) = mb
+        .eliminate(
+            data,
+            i,
+            &p66,
+            &b6,
+            joint,
+            &data.force.as_slice()[ms..ms + nm],
+        )
+        .map_err(|e| {
+            let g = match (e.joint, ab.joint) {
+                (true, Some((jc, _, _))) => jc,
+                _ => ms,
+            };
+            not_pd(model, g, e.pivot)
+        })?;
+    ab.pa = pa;
+    ab.ba = ba;
+    Ok(())
+}
+
+/// [`accelerate`] for a structured body.
+fn accelerate_structured(
+    model: &Model,
+    data: &mut Data,
+    ab: &mut AbaBody,
+    i: usize,
+    a6: &Vector6<f64>,
+) {
+    let (ms, nm) = model.bodies[i].mode_coords;
+    let mb = ab
+        .modal
+        .as_mut()
+        .expect("structured body has its modal block");
+    let zj = mb.accelerate(a6, &mut data.accel.as_mut_slice()[ms..ms + nm]);
+    for r in 0..6 {
+        ab.acc[r] = a6[r];
+    }
+    if let Some((jc, s, _)) = ab.joint {
+        data.accel[jc] = zj;
+        for r in 0..6 {
+            ab.acc[r] += s[r] * zj;
+        }
+    }
+    for k in 0..nm {
+        ab.acc[6 + k] = data.accel[ms + k];
     }
 }
 

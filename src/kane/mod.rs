@@ -5,6 +5,7 @@
 //! generalized speeds, eqs. 7–9), both of length [`crate::Model::dof`].
 
 mod aba;
+mod aba_modal;
 mod beam;
 mod composite;
 mod data;
@@ -17,6 +18,7 @@ pub mod so3;
 pub use aba::{
     forward_dynamics_aba, forward_dynamics_aba_prescribed, AbaData, ForwardPath, ABA_CROSSOVER_DOF,
 };
+pub use aba_modal::MODAL_BLOCK_MIN_MODES;
 pub use data::{BodyKinematics, Data};
 pub use dynamics::{
     bias_forces, forward_dynamics, forward_dynamics_prescribed, forward_kinematics,
