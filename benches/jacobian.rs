@@ -13,6 +13,8 @@
 //!   rodas uses for the robots (their tangents are partial) and what an exact Newton would cost.
 //!
 //! At a state away from rest (every coordinate and speed non-zero), so that no term vanishes.
+//! Group `jacobian_paths`: the Jacobian of the 64-mode paper robot and a 24-link chain by the
+//! composite and the articulated-body paths.
 #[path = "../tests/common/mod.rs"]
 mod common;
 
@@ -77,5 +79,36 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// The Jacobian of a large model by either forward path: on the articulated-body path M⁻¹K and
+/// M⁻¹C come from the recursion (`kane::aba_mass_factor` once, `kane::aba_mass_solve` per
+/// column), on the composite path from the formed M and its Cholesky factor.
+fn bench_paths(c: &mut Criterion) {
+    use flexkane::kane::ForwardPath;
+    let mut group = c.benchmark_group("jacobian_paths");
+    group.sample_size(10);
+    for (name, model) in [
+        ("paper_files_64modes", common::paper_files_modes(64)),
+        ("chain_24", common::flexible_chain(24)),
+    ] {
+        let n = model.dof();
+        let y = DVector::from_fn(2 * n, |i, _| 1e-2 * (0.3 + 0.7 * ((i as f64) * 1.3).sin()));
+        for path in [ForwardPath::Composite, ForwardPath::ArticulatedBody] {
+            let mut system = RobotSystem::new(&model).with_forward_path(path);
+            let mut handle = SystemHandle::second_order(&mut system);
+            let mut f0 = DVector::zeros(2 * n);
+            handle.rhs(0.0, &y, &mut f0).expect("f at the bench state");
+            let mut jac = DMatrix::zeros(2 * n, 2 * n);
+            group.bench_function(format!("{name}/{path:?}"), |b| {
+                b.iter(|| {
+                    handle
+                        .jacobian(0.0, black_box(&y), Some(&f0), &mut jac)
+                        .unwrap()
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_paths);
 criterion_main!(benches);

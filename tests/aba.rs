@@ -606,3 +606,132 @@ fn a_simulation_takes_the_faster_path_and_the_same_motion() {
     assert!(qc.amax() > 1e-3, "the chain must move");
     assert!(d < 1e-6, "{d:e}");
 }
+
+/// `kane::aba_mass_factor` + `kane::aba_mass_solve`: M⁻¹-products by the recursion, without
+/// forming M. Every column of the identity solved against `M̂` (M with the held coordinates' rows
+/// and columns replaced by the identity's, as `RobotSystem::mass_matrix` gives it): as
+/// backward-stable as a Cholesky solve of `M̂` (normwise backward error within 4× of it), on the
+/// many-modes paper robot (its links through the modal block), the mixed tree and random trees,
+/// nothing held and random coordinates held; and no allocation per factor or solve.
+#[test]
+fn mass_solves_by_the_recursion_invert_the_mass_matrix() {
+    let mut models: Vec<(String, Model)> = vec![
+        ("paper files, 8 modes".into(), paper_files_modes(8)),
+        ("mixed tree".into(), mixed_tree_with(true)),
+        ("chain 6".into(), flexible_chain(6)),
+    ];
+    let mut rng = Lcg(99);
+    for t in 0..6 {
+        let nb = 2 + pick(&mut rng, 7);
+        models.push((format!("tree{t}"), random_tree(&mut rng, nb)));
+    }
+    for (name, model) in &models {
+        let n = model.dof();
+        let mut data = Data::new(model);
+        let mut aba = AbaData::new(model);
+        for case in 0..2 {
+            let (q, _, _) = state(model, &mut rng);
+            let held: Vec<usize> = if case == 0 {
+                Vec::new()
+            } else {
+                (0..n).filter(|_| rng.next() > 0.5).collect()
+            };
+            let mut m = kane::mass_matrix(model, &mut data, &q).unwrap().clone();
+            for &c in &held {
+                m.row_mut(c).fill(0.0);
+                m.column_mut(c).fill(0.0);
+                m[(c, c)] = 1.0;
+            }
+            let chol = m.clone().cholesky().expect("M̂ positive definite");
+            kane::aba_mass_factor(model, &mut data, &mut aba, &q, &held).unwrap();
+            let (mut worst_aba, mut worst_chol): (f64, f64) = (0.0, 0.0);
+            let mut x = vec![0.0; n];
+            for j in 0..n {
+                x.fill(0.0);
+                x[j] = 1.0;
+                kane::aba_mass_solve(model, &mut data, &mut aba, &mut x).unwrap();
+                let e = DVector::from_fn(n, |i, _| f64::from(u8::from(i == j)));
+                let xa = DVector::from_column_slice(&x);
+                let xc = chol.solve(&e);
+                worst_aba = worst_aba.max(backward_error(&m, &e, &xa));
+                worst_chol = worst_chol.max(backward_error(&m, &e, &xc));
+            }
+            println!(
+                "{name:>20}: dof {n:3}, {} held: backward error of M̂⁻¹ by the recursion {worst_aba:.1e}, by Cholesky {worst_chol:.1e}",
+                held.len()
+            );
+            assert!(
+                worst_aba <= 4.0 * worst_chol + 1e-15,
+                "{name}: {worst_aba:e} vs {worst_chol:e}"
+            );
+        }
+        let (q, _, _) = state(model, &mut rng);
+        let held: Vec<usize> = vec![0];
+        assert!(
+            allocation_free(|| {
+                kane::aba_mass_factor(model, &mut data, &mut aba, &q, &held).unwrap();
+                x_solve(model, &mut data, &mut aba);
+            }),
+            "{name} allocates"
+        );
+    }
+}
+
+fn x_solve(model: &Model, data: &mut Data, aba: &mut AbaData) {
+    let mut x = [0.0; 512];
+    let n = model.dof();
+    x[0] = 1.0;
+    kane::aba_mass_solve(model, data, aba, &mut x[..n]).unwrap();
+}
+
+/// The first-order Jacobian of an articulated-body simulation (`RobotSystem` on
+/// `kane::ForwardPath::ArticulatedBody`) takes its M⁻¹K and M⁻¹C from the recursion
+/// (`SecondOrderSystem::factor_mass`/`solve_mass`), with a motor held: its block −M̂⁻¹K is as
+/// backward-stable as the composite path's (Cholesky of the formed M̂), and the two agree within
+/// cond(M̂)·ε.
+#[test]
+fn the_jacobian_of_an_aba_simulation_uses_the_recursion() {
+    use flexkane::integrators::{OdeSystem, SecondOrderAdapter, SecondOrderSystem};
+    use flexkane::prelude::*;
+    use flexkane::sim::Hold;
+    let model = paper_files_modes(8);
+    let n = model.dof();
+    let mut rng = Lcg(4);
+    let (q, v, _) = state(&model, &mut rng);
+    let y = DVector::from_iterator(2 * n, q.iter().chain(v.iter()).copied());
+    let motor = model.bodies.iter().find_map(|b| b.motor_coord).unwrap();
+    let (mut m, mut k) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+    let jac = |path: kane::ForwardPath, m: &mut DMatrix<f64>, k: &mut DMatrix<f64>| {
+        let mut sys = RobotSystem::new(&model).with_forward_path(path);
+        sys.hold(motor, Hold::Locked);
+        let by_recursion = sys.factor_mass(0.0, &q).unwrap();
+        sys.mass_matrix(0.0, &q, m).unwrap();
+        assert!(sys.tangent_stiffness(0.0, &q, &v, k).unwrap());
+        let mut adapter = SecondOrderAdapter::new(&mut sys);
+        let mut j = DMatrix::zeros(2 * n, 2 * n);
+        assert!(adapter.jacobian(0.0, &y, &mut j).unwrap());
+        (j, by_recursion)
+    };
+    let (ja, by_recursion) = jac(kane::ForwardPath::ArticulatedBody, &mut m, &mut k);
+    let (jc, by_recursion_c) = jac(kane::ForwardPath::Composite, &mut m, &mut k);
+    assert!(by_recursion && !by_recursion_c);
+    let be = |j: &DMatrix<f64>| {
+        let x = -j.view((n, 0), (n, n)).into_owned();
+        let norm = |a: &DMatrix<f64>| {
+            a.row_iter()
+                .map(|r| r.iter().map(|x| x.abs()).sum::<f64>())
+                .fold(0.0, f64::max)
+        };
+        norm(&(&m * &x - &k)) / (norm(&m) * norm(&x) + norm(&k))
+    };
+    let (be_a, be_c) = (be(&ja), be(&jc));
+    let eig = m.clone().symmetric_eigen().eigenvalues;
+    let cond = eig.max() / eig.min();
+    let d = (&ja - &jc).amax() / jc.amax();
+    println!(
+        "paper files, 8 modes: −M̂⁻¹K backward error by the recursion {be_a:.1e}, by Cholesky {be_c:.1e}; max|ΔJ|/max|J| = {d:.2e} (cond(M̂)·ε = {:.1e})",
+        cond * f64::EPSILON
+    );
+    assert!(be_a <= 4.0 * be_c + 1e-15, "{be_a:e} vs {be_c:e}");
+    assert!(d <= cond * f64::EPSILON, "{d:e}");
+}

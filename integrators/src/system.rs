@@ -53,6 +53,20 @@ pub trait SecondOrderSystem {
         q: &DVector<f64>,
         m: &mut DMatrix<f64>,
     ) -> Result<(), SystemError>;
+    /// Prepares products with M(q)⁻¹ for [`SecondOrderSystem::solve_mass`] without forming M
+    /// (e.g. by a recursive articulated-body factorization) and returns `Ok(true)`, or returns
+    /// `Ok(false)` (the default) when the system has no such solver: the Jacobian of
+    /// [`SecondOrderAdapter`] then forms M by [`SecondOrderSystem::mass_matrix`] and factors it.
+    fn factor_mass(&mut self, _t: f64, _q: &DVector<f64>) -> Result<bool, SystemError> {
+        Ok(false)
+    }
+    /// Overwrites `x` (length n) with M(q)⁻¹ x for the `q` of the last
+    /// [`SecondOrderSystem::factor_mass`] that returned `Ok(true)`.
+    fn solve_mass(&mut self, _x: &mut [f64]) -> Result<(), SystemError> {
+        Err(SystemError::InvalidState(
+            "solve_mass called on a system without factor_mass".into(),
+        ))
+    }
     /// Writes the generalized force f(t, q, v) (everything but the inertia term M·v') into `f`.
     fn force(
         &mut self,
@@ -181,15 +195,26 @@ impl<'a> SecondOrderAdapter<'a> {
 
     fn fill_jacobian(&mut self, t: f64, jac: &mut DMatrix<f64>) -> Result<(), SystemError> {
         let n = self.n;
-        self.sys.mass_matrix(t, &self.q, &mut self.m)?;
-        // M⁻¹K and M⁻¹C in place, skipping zero columns (an undamped system has C = 0); the
-        // Cholesky factor overwrites M's buffer, so nothing is allocated per Jacobian.
-        crate::linalg::cholesky_in_place(&mut self.m)
-            .map_err(|index| SystemError::MassMatrix { t, index })?;
-        for mat in [&mut self.k, &mut self.c] {
-            for col in mat.as_mut_slice().chunks_exact_mut(n) {
-                if col.iter().any(|&x| x != 0.0) {
-                    crate::linalg::cholesky_solve_in_place(&self.m, col);
+        // M⁻¹K and M⁻¹C in place, skipping zero columns (an undamped system has C = 0): by the
+        // system's own solver where it has one (no M formed), else by a Cholesky factor that
+        // overwrites M's buffer. Nothing is allocated per Jacobian.
+        if self.sys.factor_mass(t, &self.q)? {
+            for mat in [&mut self.k, &mut self.c] {
+                for col in mat.as_mut_slice().chunks_exact_mut(n) {
+                    if col.iter().any(|&x| x != 0.0) {
+                        self.sys.solve_mass(col)?;
+                    }
+                }
+            }
+        } else {
+            self.sys.mass_matrix(t, &self.q, &mut self.m)?;
+            crate::linalg::cholesky_in_place(&mut self.m)
+                .map_err(|index| SystemError::MassMatrix { t, index })?;
+            for mat in [&mut self.k, &mut self.c] {
+                for col in mat.as_mut_slice().chunks_exact_mut(n) {
+                    if col.iter().any(|&x| x != 0.0) {
+                        crate::linalg::cholesky_solve_in_place(&self.m, col);
+                    }
                 }
             }
         }

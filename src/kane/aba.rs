@@ -57,7 +57,7 @@ use nalgebra::{DMatrix, DVector, Matrix6, Vector3, Vector6};
 
 use flexkane_integrators::linalg::{cholesky_leading_in_place, cholesky_solve_leading};
 
-use super::aba_modal::ModalBlock;
+use super::aba_modal::{symmetrize, ModalBlock};
 use super::data::Data;
 use super::dynamics::DynamicsError;
 use crate::model::{JointKind, Model};
@@ -268,30 +268,13 @@ pub fn forward_dynamics_aba_prescribed<'a>(
     tau: &DVector<f64>,
     prescribed: &[(usize, f64)],
 ) -> Result<&'a DVector<f64>, DynamicsError> {
-    let n = model.dof();
-    for (what, x) in [("q", q), ("v", v), ("tau", tau)] {
-        if x.len() != n {
-            return Err(DynamicsError::Dimension {
-                what,
-                got: x.len(),
-                expected: n,
-            });
-        }
-    }
-    if aba.dof != n || aba.bodies.len() != model.bodies.len() {
-        return Err(DynamicsError::Dimension {
-            what: "AbaData (built for another model)",
-            got: aba.dof,
-            expected: n,
-        });
-    }
-    if let Some(&(bad, _)) = prescribed.iter().find(|(c, _)| *c >= n) {
-        return Err(DynamicsError::Dimension {
-            what: "prescribed coordinate index",
-            got: bad,
-            expected: n,
-        });
-    }
+    check_inputs(
+        model,
+        aba,
+        &[("q", q), ("v", v), ("tau", tau)],
+        prescribed.iter().map(|(c, _)| *c),
+        "prescribed coordinate index",
+    )?;
     // Right-hand side f = τ − c − k (positions, one recursive pass, elastic forces).
     super::dynamics::rhs(model, data, q, v, tau);
     aba.prescribed.fill(false);
@@ -301,18 +284,77 @@ pub fn forward_dynamics_aba_prescribed<'a>(
         aba.prescribed[c] = true;
         data.accel[c] = a;
     }
-    // Decoupled motor coordinates.
-    for &(mc, ir) in &aba.motors {
-        if aba.prescribed[mc] {
-            data.drive[mc] = ir * data.accel[mc] - data.force[mc];
-        } else if !(ir > 0.0) || !ir.is_finite() {
-            return Err(not_pd(model, mc, ir));
-        } else {
-            data.accel[mc] = data.force[mc] / ir;
+    factor_pass(model, data, aba)?;
+    solve_pass(model, data, aba)?;
+    Ok(&data.accel)
+}
+
+/// Factor `M(q)` by the recursion for [`aba_mass_solve`]: the positions at `q` and the inward
+/// pass of the articulated inertias, with the `held` coordinates' rows and columns of `M`
+/// replaced by the identity's (as `sim::RobotSystem` presents a held coordinate to an
+/// integrator). No heap allocation.
+///
+/// # Errors
+/// [`DynamicsError::Dimension`] for a `q`, `AbaData` or held index that does not fit the model,
+/// [`DynamicsError::NotPositiveDefinite`] for a pivot that is not positive.
+pub fn aba_mass_factor(
+    model: &Model,
+    data: &mut Data,
+    aba: &mut AbaData,
+    q: &DVector<f64>,
+    held: &[usize],
+) -> Result<(), DynamicsError> {
+    check_inputs(
+        model,
+        aba,
+        &[("q", q)],
+        held.iter().copied(),
+        "held coordinate index",
+    )?;
+    super::rnea::positions(model, data, q);
+    aba.prescribed.fill(false);
+    for &c in held {
+        aba.prescribed[c] = true;
+    }
+    factor_pass(model, data, aba)
+}
+
+/// `x ← M̂⁻¹ x` for the factor of the last [`aba_mass_factor`] (`M̂`: `M(q)` with the held
+/// coordinates' rows and columns replaced by the identity's): one bias pass inward and one
+/// outward, `O(N)` in the bodies, without forming `M`. Overwrites `data.force`, `data.accel` and
+/// `data.drive`. No heap allocation.
+///
+/// # Errors
+/// [`DynamicsError::Dimension`] for an `x` of the wrong length,
+/// [`DynamicsError::NotPositiveDefinite`] for a motor without rotor inertia.
+pub fn aba_mass_solve(
+    model: &Model,
+    data: &mut Data,
+    aba: &mut AbaData,
+    x: &mut [f64],
+) -> Result<(), DynamicsError> {
+    if x.len() != aba.dof {
+        return Err(DynamicsError::Dimension {
+            what: "x",
+            got: x.len(),
+            expected: aba.dof,
+        });
+    }
+    data.force.as_mut_slice().copy_from_slice(x);
+    data.accel.fill(0.0);
+    solve_pass(model, data, aba)?;
+    for (c, xc) in x.iter_mut().enumerate() {
+        if !aba.prescribed[c] {
+            *xc = data.accel[c];
         }
     }
+    Ok(())
+}
+
+/// Body masses, parent maps and the inward pass of the articulated inertias (the part of the
+/// elimination that does not depend on the forces), for the coordinates `aba.prescribed`.
+fn factor_pass(model: &Model, data: &Data, aba: &mut AbaData) -> Result<(), DynamicsError> {
     let nb = model.bodies.len();
-    // Body masses and parent maps.
     for i in 1..nb {
         let ab = &mut aba.bodies[i];
         ab.structured = match ab.modal.as_mut() {
@@ -324,20 +366,51 @@ pub fn forward_dynamics_aba_prescribed<'a>(
         };
         init_body(model, data, ab, i);
     }
-    // Inward: articulated inertias, eliminating each body's free local coordinates.
     for i in (1..nb).rev() {
         if aba.bodies[i].structured {
-            eliminate_structured(model, data, &mut aba.bodies[i], i)?;
+            factor_structured(model, data, &mut aba.bodies[i], i)?;
         } else {
-            eliminate(model, data, &aba.prescribed, &mut aba.bodies[i])?;
+            factor_body(model, &aba.prescribed, &mut aba.bodies[i])?;
         }
         let parent = aba.bodies[i].parent;
         if parent > 0 {
             let (head, tail) = aba.bodies.split_at_mut(i);
-            propagate_inward(&mut tail[0], &mut head[parent]);
+            propagate_inertia(&mut tail[0], &mut head[parent]);
         }
     }
-    // Outward: accelerations from the fixed root.
+    Ok(())
+}
+
+/// The force part after [`factor_pass`]: the decoupled motors, the inward bias pass for the
+/// forces `data.force` (the prescribed accelerations in `data.accel`), and the outward pass of
+/// the accelerations from the fixed root.
+fn solve_pass(model: &Model, data: &mut Data, aba: &mut AbaData) -> Result<(), DynamicsError> {
+    data.drive.fill(0.0);
+    for &(mc, ir) in &aba.motors {
+        if aba.prescribed[mc] {
+            data.drive[mc] = ir * data.accel[mc] - data.force[mc];
+        } else if !(ir > 0.0) || !ir.is_finite() {
+            return Err(not_pd(model, mc, ir));
+        } else {
+            data.accel[mc] = data.force[mc] / ir;
+        }
+    }
+    let nb = model.bodies.len();
+    for ab in &mut aba.bodies[1..] {
+        ab.b.fill(0.0);
+    }
+    for i in (1..nb).rev() {
+        if aba.bodies[i].structured {
+            bias_structured(model, data, &mut aba.bodies[i], i);
+        } else {
+            bias_body(data, &mut aba.bodies[i]);
+        }
+        let parent = aba.bodies[i].parent;
+        if parent > 0 {
+            let (head, tail) = aba.bodies.split_at_mut(i);
+            propagate_bias(&tail[0], &mut head[parent]);
+        }
+    }
     for i in 1..nb {
         let parent = aba.bodies[i].parent;
         let (head, tail) = aba.bodies.split_at_mut(i);
@@ -355,7 +428,43 @@ pub fn forward_dynamics_aba_prescribed<'a>(
             accelerate(data, body, &a6);
         }
     }
-    Ok(&data.accel)
+    Ok(())
+}
+
+/// The lengths of `vectors`, `aba`'s model and the coordinate `indices` (`index_what`) against
+/// `model`.
+fn check_inputs(
+    model: &Model,
+    aba: &AbaData,
+    vectors: &[(&'static str, &DVector<f64>)],
+    mut indices: impl Iterator<Item = usize>,
+    index_what: &'static str,
+) -> Result<(), DynamicsError> {
+    let n = model.dof();
+    for &(what, x) in vectors {
+        if x.len() != n {
+            return Err(DynamicsError::Dimension {
+                what,
+                got: x.len(),
+                expected: n,
+            });
+        }
+    }
+    if aba.dof != n || aba.bodies.len() != model.bodies.len() {
+        return Err(DynamicsError::Dimension {
+            what: "AbaData (built for another model)",
+            got: aba.dof,
+            expected: n,
+        });
+    }
+    if let Some(bad) = indices.find(|c| *c >= n) {
+        return Err(DynamicsError::Dimension {
+            what: index_what,
+            got: bad,
+            expected: n,
+        });
+    }
+    Ok(())
 }
 
 fn not_pd(model: &Model, index: usize, pivot: f64) -> DynamicsError {
@@ -366,7 +475,7 @@ fn not_pd(model: &Model, index: usize, pivot: f64) -> DynamicsError {
     }
 }
 
-/// `P = M_i` (the body's generalized mass, as `composite::assemble` uses it), `b = 0`, and the
+/// `P = M_i` (the body's generalized mass, as `composite::assemble` uses it) and the
 /// parent-speed map `Φ` (as `composite::jacobians`).
 fn init_body(model: &Model, data: &Data, ab: &mut AbaBody, i: usize) {
     let nm = ab.nm;
@@ -409,7 +518,6 @@ fn init_body(model: &Model, data: &Data, ab: &mut AbaBody, i: usize) {
             }
         }
     }
-    ab.b.fill(0.0);
     // Φ: v_c = Rᵀ(v_p + ω_p × p) + Σ_k Rᵀ(d_k + w_k × slide) ė_k, ω_c = Rᵀ ω_p + Σ_k Rᵀ w_k ė_k.
     let kb = &data.bodies[i];
     let rt = kb.rot.transpose();
@@ -472,15 +580,9 @@ fn rotor(ab: &AbaBody, j: usize) -> f64 {
     }
 }
 
-/// Eliminate body `ab`'s free local coordinates: `D`, its factor, `X = D⁻¹[PH]₆ᵀ`, `D⁻¹u`, and
-/// the articulated inertia `Pa` and bias `ba` passed to the parent.
-fn eliminate(
-    model: &Model,
-    data: &Data,
-    prescribed: &[bool],
-    ab: &mut AbaBody,
-) -> Result<(), DynamicsError> {
-    let n6 = 6 + ab.nm;
+/// The inertia part of eliminating body `ab`'s free local coordinates: `D`, its factor,
+/// `X = D⁻¹[PH]₆ᵀ` and the articulated inertia `Pa` passed to the parent.
+fn factor_body(model: &Model, prescribed: &[bool], ab: &mut AbaBody) -> Result<(), DynamicsError> {
     ab.free.clear();
     ab.pres.clear();
     for (j, &g) in ab.coords.iter().enumerate() {
@@ -490,6 +592,59 @@ fn eliminate(
             ab.free.push(j);
         }
     }
+    let nf = ab.free.len();
+    for fb in 0..nf {
+        let jb = ab.free[fb];
+        p_h(ab, jb);
+        ab.pht[fb] = Vector6::from_column_slice(&ab.col.as_slice()[..6]);
+        for fa in fb..nf {
+            let ja = ab.free[fa];
+            let x = h_t(ab, ja, &ab.col);
+            ab.d[(fa, fb)] = x;
+        }
+        ab.d[(fb, fb)] += rotor(ab, jb);
+    }
+    // Upper triangle (the factorization reads the lower one; keep D symmetric for clarity).
+    for fb in 0..nf {
+        for fa in fb + 1..nf {
+            ab.d[(fb, fa)] = ab.d[(fa, fb)];
+        }
+    }
+    let mut pa: Matrix6<f64> = ab.p.fixed_view::<6, 6>(0, 0).into_owned();
+    if nf > 0 {
+        cholesky_leading_in_place(&mut ab.d, nf)
+            .map_err(|(j, pivot)| not_pd(model, ab.coords[ab.free[j]], pivot))?;
+        // X = D⁻¹ [P H_f]₆ᵀ: the two triangular solves with 6-vector entries.
+        let stride = ab.d.nrows();
+        let l = ab.d.as_slice();
+        for f in 0..nf {
+            let mut x = ab.pht[f];
+            for k in 0..f {
+                x -= ab.x[k] * l[f + k * stride];
+            }
+            ab.x[f] = x / l[f + f * stride];
+        }
+        for f in (0..nf).rev() {
+            let mut x = ab.x[f];
+            for k in f + 1..nf {
+                x -= ab.x[k] * l[k + f * stride];
+            }
+            ab.x[f] = x / l[f + f * stride];
+        }
+        for f in 0..nf {
+            pa -= ab.pht[f] * ab.x[f].transpose();
+        }
+        // Symmetric to rounding; make it exact.
+        symmetrize(&mut pa);
+    }
+    ab.pa = pa;
+    Ok(())
+}
+
+/// The force part after [`factor_body`]: the prescribed shift `b + P c`, `D⁻¹u` and the bias
+/// `ba` passed to the parent.
+fn bias_body(data: &Data, ab: &mut AbaBody) {
+    let n6 = 6 + ab.nm;
     // Prescribed shift c = H_p z̈_p and the shifted bias b + P c.
     ab.bs.copy_from(&ab.b);
     if !ab.pres.is_empty() {
@@ -516,66 +671,21 @@ fn eliminate(
     let nf = ab.free.len();
     for fb in 0..nf {
         let jb = ab.free[fb];
-        p_h(ab, jb);
-        ab.pht[fb] = Vector6::from_column_slice(&ab.col.as_slice()[..6]);
-        for fa in fb..nf {
-            let ja = ab.free[fa];
-            let x = h_t(ab, ja, &ab.col);
-            ab.d[(fa, fb)] = x;
-        }
-        ab.d[(fb, fb)] += rotor(ab, jb);
-        let g = ab.coords[jb];
-        ab.y[fb] = data.force[g] - h_t(ab, jb, &ab.bs);
+        ab.y[fb] = data.force[ab.coords[jb]] - h_t(ab, jb, &ab.bs);
     }
-    // Upper triangle (the factorization reads the lower one; keep D symmetric for clarity).
-    for fb in 0..nf {
-        for fa in fb + 1..nf {
-            ab.d[(fb, fa)] = ab.d[(fa, fb)];
-        }
-    }
-    let (mut pa, mut ba) = top_block(&ab.p, &ab.bs);
+    let mut ba: Vector6<f64> = ab.bs.fixed_rows::<6>(0).into_owned();
     if nf > 0 {
-        cholesky_leading_in_place(&mut ab.d, nf)
-            .map_err(|(j, pivot)| not_pd(model, ab.coords[ab.free[j]], pivot))?;
         cholesky_solve_leading(&ab.d, &mut ab.y.as_mut_slice()[..nf]);
-        // X = D⁻¹ [P H_f]₆ᵀ: the two triangular solves with 6-vector entries.
-        let stride = ab.d.nrows();
-        let l = ab.d.as_slice();
-        for f in 0..nf {
-            let mut x = ab.pht[f];
-            for k in 0..f {
-                x -= ab.x[k] * l[f + k * stride];
-            }
-            ab.x[f] = x / l[f + f * stride];
-        }
-        for f in (0..nf).rev() {
-            let mut x = ab.x[f];
-            for k in f + 1..nf {
-                x -= ab.x[k] * l[k + f * stride];
-            }
-            ab.x[f] = x / l[f + f * stride];
-        }
         for f in 0..nf {
             ba += ab.pht[f] * ab.y[f];
-            pa -= ab.pht[f] * ab.x[f].transpose();
-        }
-        // Symmetric to rounding; make it exact.
-        for r in 0..6 {
-            for c in 0..r {
-                let m = 0.5 * (pa[(r, c)] + pa[(c, r)]);
-                pa[(r, c)] = m;
-                pa[(c, r)] = m;
-            }
         }
     }
-    ab.pa = pa;
     ab.ba = ba;
-    Ok(())
 }
 
-/// `P_p += Φᵀ Pa Φ`, `b_p += Φᵀ ba` (a structured parent: the 6 × 6 block and bias, and the
-/// child's `Pa`, `ba`, `Pa Φ₆` for its Woodbury elimination).
-fn propagate_inward(child: &mut AbaBody, parent: &mut AbaBody) {
+/// `P_p += Φᵀ Pa Φ` (a structured parent: its 6 × 6 block, and the child's `Pa`, `Pa Φ₆` for
+/// its modal block, [`super::aba_modal`]).
+fn propagate_inertia(child: &mut AbaBody, parent: &mut AbaBody) {
     if parent.structured {
         let mb = parent
             .modal
@@ -587,15 +697,12 @@ fn propagate_inward(child: &mut AbaBody, parent: &mut AbaBody) {
         }
         let t = child.pa * phi6;
         let add = phi6.transpose() * t;
-        let bb = phi6.transpose() * child.ba;
         for c in 0..6 {
-            parent.b[c] += bb[c];
             for r in 0..6 {
                 parent.p[(r, c)] += add[(r, c)];
             }
         }
         mb.c = child.pa;
-        mb.cb = child.ba;
         mb.cphi6 = t;
         return;
     }
@@ -606,7 +713,6 @@ fn propagate_inward(child: &mut AbaBody, parent: &mut AbaBody) {
     let n = parent.p.nrows();
     let p = parent.p.as_mut_slice();
     for c in 0..w {
-        parent.b[c] += child.phi[c].dot(&child.ba);
         let tc = &child.t[c];
         for r in 0..c {
             let x = child.phi[r].dot(tc);
@@ -617,51 +723,56 @@ fn propagate_inward(child: &mut AbaBody, parent: &mut AbaBody) {
     }
 }
 
-/// The 6 × 6 block of `p` and the first six entries of `b` (the body-frame speeds' part).
-fn top_block(p: &DMatrix<f64>, b: &DVector<f64>) -> (Matrix6<f64>, Vector6<f64>) {
-    (
-        p.fixed_view::<6, 6>(0, 0).into_owned(),
-        b.fixed_rows::<6>(0).into_owned(),
-    )
+/// `b_p += Φᵀ ba` (a structured parent: its first six entries, and the child's `ba`).
+fn propagate_bias(child: &AbaBody, parent: &mut AbaBody) {
+    let w = if parent.structured { 6 } else { 6 + child.np };
+    for c in 0..w {
+        parent.b[c] += child.phi[c].dot(&child.ba);
+    }
+    if parent.structured {
+        parent
+            .modal
+            .as_mut()
+            .expect("structured body has its modal block")
+            .cb = child.ba;
+    }
 }
 
-/// [`eliminate`] for a structured body ([`super::aba_modal`]): none of its coordinates is
+/// [`factor_body`] for a structured body ([`super::aba_modal`]): none of its coordinates is
 /// prescribed in this call.
-fn eliminate_structured(
+fn factor_structured(
     model: &Model,
     data: &Data,
     ab: &mut AbaBody,
     i: usize,
 ) -> Result<(), DynamicsError> {
-    let (p66, b6) = top_block(&ab.p, &ab.b);
-    let (ms, nm) = model.bodies[i].mode_coords;
-    let joint = ab
-        .joint
-        .as_ref()
-        .map(|(jc, s, rotor)| (s, *rotor, data.force[*jc]));
+    let p66: Matrix6<f64> = ab.p.fixed_view::<6, 6>(0, 0).into_owned();
+    let ms = model.bodies[i].mode_coords.0;
+    let joint = ab.joint.as_ref().map(|(_, s, rotor)| (s, *rotor));
     let mb = ab
         .modal
         .as_mut()
         .expect("structured body has its modal block");
-    let (pa, ba) = mb
-        .eliminate(
-            data,
-            i,
-            &p66,
-            &b6,
-            joint,
-            &data.force.as_slice()[ms..ms + nm],
-        )
-        .map_err(|e| {
-            let g = match (e.joint, ab.joint) {
-                (true, Some((jc, _, _))) => jc,
-                _ => ms,
-            };
-            not_pd(model, g, e.pivot)
-        })?;
-    ab.pa = pa;
-    ab.ba = ba;
+    ab.pa = mb.factor(data, i, &p66, joint).map_err(|e| {
+        let g = match (e.joint, ab.joint) {
+            (true, Some((jc, _, _))) => jc,
+            _ => ms,
+        };
+        not_pd(model, g, e.pivot)
+    })?;
     Ok(())
+}
+
+/// [`bias_body`] for a structured body.
+fn bias_structured(model: &Model, data: &Data, ab: &mut AbaBody, i: usize) {
+    let b6: Vector6<f64> = ab.b.fixed_rows::<6>(0).into_owned();
+    let (ms, nm) = model.bodies[i].mode_coords;
+    let f_joint = ab.joint.map_or(0.0, |(jc, _, _)| data.force[jc]);
+    let mb = ab
+        .modal
+        .as_mut()
+        .expect("structured body has its modal block");
+    ab.ba = mb.bias(&b6, f_joint, &data.force.as_slice()[ms..ms + nm]);
 }
 
 /// [`accelerate`] for a structured body.

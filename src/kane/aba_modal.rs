@@ -81,7 +81,13 @@ pub(super) struct ModalBlock {
     zm: DVector<f64>,
     /// The Cholesky factor of `K` (identity where `R₀` has zero rows).
     k: Matrix6<f64>,
-    /// Joint row: `x_j` (the joint's row of `D̃⁻¹ Ỹ`) and the joint's `D̃⁻¹ũ` entry.
+    /// `R₀ Tᵀ` of the call.
+    rt: Matrix6<f64>,
+    /// Joint row: the motion subspace `s` (if the joint is eliminated here), `y_j = P₆₆ s`, the
+    /// pivot `σ_D`, `x_j` (the joint's row of `D̃⁻¹ Ỹ`) and the joint's `D̃⁻¹ũ` entry.
+    joint: Option<Vector6<f64>>,
+    yj: Vector6<f64>,
+    sigma: f64,
     xj: Vector6<f64>,
     xju: f64,
 }
@@ -196,6 +202,10 @@ impl ModalBlock {
             um: DVector::zeros(n),
             zm: DVector::zeros(n),
             k: Matrix6::identity(),
+            rt: Matrix6::zeros(),
+            joint: None,
+            yj: Vector6::zeros(),
+            sigma: 1.0,
             xj: Vector6::zeros(),
             xju: 0.0,
         })
@@ -239,20 +249,18 @@ impl ModalBlock {
         self.um = um;
     }
 
-    /// Eliminate the body's joint (`joint`: motion subspace and rotor inertia, if it has a
-    /// free joint coordinate with force `f_joint`) and modes (forces `f_modes`): the
-    /// articulated inertia and bias passed to the parent, from the body's `p66` (its own 6 × 6
-    /// generalized mass plus the child's `Φ₆ᵀ C Φ₆`) and `b6` (the child's `Φ₆ᵀ c_b`).
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn eliminate(
+    /// The inertia part of the elimination of the body's joint (`joint`: motion subspace and
+    /// rotor inertia, if it has a free joint coordinate) and modes: the articulated inertia
+    /// passed to the parent, from the body's `p66` (its own 6 × 6 generalized mass plus the
+    /// child's `Φ₆ᵀ C Φ₆`). Independent of the forces: [`ModalBlock::bias`] then eliminates any
+    /// number of right-hand sides against it.
+    pub(super) fn factor(
         &mut self,
         data: &Data,
         i: usize,
         p66: &Matrix6<f64>,
-        b6: &Vector6<f64>,
-        joint: Option<(&Vector6<f64>, f64, f64)>,
-        f_modes: &[f64],
-    ) -> Result<(Matrix6<f64>, Vector6<f64>), NotPositive> {
+        joint: Option<(&Vector6<f64>, f64)>,
+    ) -> Result<Matrix6<f64>, NotPositive> {
         let n = self.ym.len();
         let fs = data.flex[i].as_ref().expect("flexible body has its sums");
         // Ỹ_m own rows: L⁻¹[E | axial(P)] + (L⁻¹σ) a, σ_k = (h_k − axial(P_k))·a.
@@ -263,9 +271,6 @@ impl ModalBlock {
         for k in 0..n {
             self.ym[k] = self.own0[k] + self.axis6 * self.sig[k];
         }
-        // ũ_m = L⁻¹ f_m − B̃ᵀ c_b.
-        self.um.copy_from_slice(f_modes);
-        self.l.solve_lower_triangular_mut(&mut self.um);
         if let Some(c) = self.child {
             // B̃ = T B̃₀, T = [[Rᵀ, −Rᵀ[slide]× J_l], [0, Rᵀ J_l]] (the child's Φ on its
             // attachment partials).
@@ -277,16 +282,13 @@ impl ModalBlock {
             t.fixed_view_mut::<3, 3>(0, 0).copy_from(&rt);
             t.fixed_view_mut::<3, 3>(0, 3).copy_from(&top);
             t.fixed_view_mut::<3, 3>(3, 3).copy_from(&rtj);
-            // B̃ᵀ = Q₀ Rt, Rt = R₀ Tᵀ: the child part of Ỹ_m is Q₀ (Rt C Φ₆), of ũ_m −Q₀ (Rt c_b).
-            let rt_ = self.r0 * t.transpose();
-            let yc = rt_ * self.cphi6;
-            let uc = rt_ * self.cb;
+            // B̃ᵀ = Q₀ Rt, Rt = R₀ Tᵀ: the child part of Ỹ_m is Q₀ (Rt C Φ₆).
+            self.rt = self.r0 * t.transpose();
+            let yc = self.rt * self.cphi6;
             for k in 0..n {
-                let q = self.q0[k];
-                self.ym[k] += yc.tr_mul(&q);
-                self.um[k] -= q.dot(&uc);
+                self.ym[k] += yc.tr_mul(&self.q0[k]);
             }
-            let kk = Matrix6::identity() + rt_ * self.c * rt_.transpose();
+            let kk = Matrix6::identity() + self.rt * self.c * self.rt.transpose();
             let kk = 0.5 * (kk + kk.transpose());
             self.k = kk
                 .cholesky()
@@ -312,59 +314,87 @@ impl ModalBlock {
             self.xm.copy_from_slice(&self.ym);
         }
         let mut pa = *p66;
+        self.joint = joint.map(|(s, _)| *s);
+        if let Some((s, rotor)) = joint {
+            let yj = p66 * s;
+            // g̃ = Ỹ_m s, w = S⁻¹g̃ = (S⁻¹Ỹ_m) s, σ_D = sᵀP₆₆s + rotor − g̃·w.
+            let mut sigma = s.dot(&yj) + rotor;
+            let mut xj = yj;
+            for k in 0..n {
+                let wk = self.xm[k].dot(s);
+                self.w[k] = wk;
+                sigma -= self.ym[k].dot(s) * wk;
+                xj -= self.ym[k] * wk;
+            }
+            if !(sigma > 0.0) || !sigma.is_finite() {
+                return Err(NotPositive {
+                    joint: true,
+                    pivot: sigma,
+                });
+            }
+            xj /= sigma;
+            // X̃_m = S⁻¹Ỹ_m − w x_jᵀ.
+            pa -= yj * xj.transpose();
+            for k in 0..n {
+                self.xm[k] -= xj * self.w[k];
+            }
+            self.xj = xj;
+            self.yj = yj;
+            self.sigma = sigma;
+        } else {
+            self.xj = Vector6::zeros();
+        }
+        for k in 0..n {
+            pa -= self.ym[k] * self.xm[k].transpose();
+        }
+        symmetrize(&mut pa);
+        Ok(pa)
+    }
+
+    /// The force part after [`ModalBlock::factor`]: the bias passed to the parent for the
+    /// joint force `f_joint`, the modal forces `f_modes`, the child's bias (`cb`) and `b6` (the
+    /// child's `Φ₆ᵀ c_b`).
+    pub(super) fn bias(
+        &mut self,
+        b6: &Vector6<f64>,
+        f_joint: f64,
+        f_modes: &[f64],
+    ) -> Vector6<f64> {
+        let n = self.ym.len();
+        // ũ_m = L⁻¹ f_m − B̃ᵀ c_b = L⁻¹ f_m − Q₀ (Rt c_b).
+        self.um.copy_from_slice(f_modes);
+        self.l.solve_lower_triangular_mut(&mut self.um);
+        if self.child.is_some() {
+            let uc = self.rt * self.cb;
+            for k in 0..n {
+                self.um[k] -= self.q0[k].dot(&uc);
+            }
+        }
         let mut ba = *b6;
-        match joint {
-            Some((s, rotor, f_joint)) => {
-                let yj = p66 * s;
-                // g̃ = Ỹ_m s, w = S⁻¹g̃ = (S⁻¹Ỹ_m) s, σ_D = sᵀP₆₆s + rotor − g̃·w.
-                let mut sigma = s.dot(&yj) + rotor;
-                let mut xj = yj;
+        match self.joint {
+            Some(s) => {
+                // The joint's entry of D̃⁻¹ũ, then x_m = S⁻¹ũ_m − w x_j^u.
                 let mut xju = f_joint - s.dot(b6);
                 for k in 0..n {
-                    let wk = self.xm[k].dot(s);
-                    self.w[k] = wk;
-                    sigma -= self.ym[k].dot(s) * wk;
-                    xj -= self.ym[k] * wk;
-                    xju -= wk * self.um[k];
+                    xju -= self.w[k] * self.um[k];
                 }
-                if !(sigma > 0.0) || !sigma.is_finite() {
-                    return Err(NotPositive {
-                        joint: true,
-                        pivot: sigma,
-                    });
-                }
-                xj /= sigma;
-                xju /= sigma;
+                xju /= self.sigma;
                 self.solve_um();
-                // X̃_m = S⁻¹Ỹ_m − w x_jᵀ, and the solution of ũ: x_m = S⁻¹ũ_m − w x_j^u.
-                pa -= yj * xj.transpose();
-                ba += yj * xju;
                 for k in 0..n {
-                    let wk = self.w[k];
-                    self.xm[k] -= xj * wk;
-                    self.um[k] -= wk * xju;
+                    self.um[k] -= self.w[k] * xju;
                 }
-                self.xj = xj;
+                ba += self.yj * xju;
                 self.xju = xju;
             }
             None => {
                 self.solve_um();
-                self.xj = Vector6::zeros();
                 self.xju = 0.0;
             }
         }
         for k in 0..n {
-            pa -= self.ym[k] * self.xm[k].transpose();
             ba += self.ym[k] * self.um[k];
         }
-        for r in 0..6 {
-            for c in 0..r {
-                let m = 0.5 * (pa[(r, c)] + pa[(c, r)]);
-                pa[(r, c)] = m;
-                pa[(c, r)] = m;
-            }
-        }
-        Ok((pa, ba))
+        ba
     }
 
     /// Outward: the joint acceleration (if any) and the modal accelerations `ë = L⁻ᵀ z̃_m` for
@@ -377,5 +407,16 @@ impl ModalBlock {
         self.l.tr_solve_lower_triangular_mut(&mut self.zm);
         ddot_modes.copy_from_slice(self.zm.as_slice());
         zj
+    }
+}
+
+/// `m ← (m + mᵀ)/2`: an articulated inertia symmetric to rounding made exactly symmetric.
+pub(super) fn symmetrize(m: &mut Matrix6<f64>) {
+    for r in 0..6 {
+        for c in 0..r {
+            let x = 0.5 * (m[(r, c)] + m[(c, r)]);
+            m[(r, c)] = x;
+            m[(c, r)] = x;
+        }
     }
 }

@@ -16,7 +16,8 @@ mod rnea;
 pub mod so3;
 
 pub use aba::{
-    forward_dynamics_aba, forward_dynamics_aba_prescribed, AbaData, ForwardPath, ABA_CROSSOVER_DOF,
+    aba_mass_factor, aba_mass_solve, forward_dynamics_aba, forward_dynamics_aba_prescribed,
+    AbaData, ForwardPath, ABA_CROSSOVER_DOF,
 };
 pub use aba_modal::MODAL_BLOCK_MIN_MODES;
 pub use data::{BodyKinematics, Data};

@@ -87,6 +87,8 @@ pub struct RobotSystem<'m> {
     input: SharedInput<'m>,
     held: Vec<(usize, Hold)>,
     held_accel: Vec<(usize, f64)>,
+    /// The held coordinates' indices (work array of [`SecondOrderSystem::factor_mass`]).
+    held_index: Vec<usize>,
     stiffness: DMatrix<f64>,
     damping: DMatrix<f64>,
     /// The articulated-body workspace when the accelerations take that path.
@@ -108,6 +110,7 @@ impl<'m> RobotSystem<'m> {
             input: Arc::new(Mutex::new(Box::new(ZeroTorque))),
             held: Vec::new(),
             held_accel: Vec::with_capacity(n),
+            held_index: Vec::with_capacity(n),
             stiffness,
             damping,
             aba: None,
@@ -338,6 +341,30 @@ impl SecondOrderSystem for RobotSystem<'_> {
             m[(*c, *c)] = 1.0;
         }
         Ok(())
+    }
+
+    /// On the articulated-body path (`kane::ForwardPath::ArticulatedBody`): the recursion's
+    /// factorization (`kane::aba_mass_factor`), held coordinates presented as in
+    /// [`SecondOrderSystem::mass_matrix`]; the composite path forms M instead.
+    fn factor_mass(&mut self, _t: f64, q: &DVector<f64>) -> Result<bool, SystemError> {
+        if self.aba.is_none() {
+            return Ok(false);
+        }
+        self.finite("position", q)?;
+        let aba = self.aba.as_mut().expect("checked above");
+        self.held_index.clear();
+        self.held_index.extend(self.held.iter().map(|(c, _)| *c));
+        kane::aba_mass_factor(&self.model, &mut self.data, aba, q, &self.held_index)
+            .map_err(system_error)?;
+        Ok(true)
+    }
+
+    fn solve_mass(&mut self, x: &mut [f64]) -> Result<(), SystemError> {
+        let aba = self
+            .aba
+            .as_mut()
+            .ok_or_else(|| SystemError::InvalidState("solve_mass on the composite path".into()))?;
+        kane::aba_mass_solve(&self.model, &mut self.data, aba, x).map_err(system_error)
     }
 
     fn force(
