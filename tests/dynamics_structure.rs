@@ -11,7 +11,7 @@ use approx::assert_relative_eq;
 use common::*;
 use flexkane::kane::{self, Data};
 use flexkane::model::*;
-use nalgebra::{DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 #[test]
 fn rigid_pendulum_matches_closed_form() {
@@ -142,6 +142,52 @@ fn composite_mass_matrix_equals_column_by_column_recursive_passes() {
                 .clone();
             let err = (&a - &b).abs().max();
             assert!(err <= 1e-10 * a.abs().max(), "{}: {err}", model.name);
+        }
+    }
+}
+
+/// `kane::mass_times` (one recursive pass with ẍ = x) is the product with the composite mass
+/// matrix, and `RobotSystem::mass_times` the product with `M̂` (held coordinates as identity
+/// rows and columns, as its `mass_matrix` presents them): the residuals of the structural
+/// integrators' Newton iterations come from it instead of a formed M.
+#[test]
+fn mass_times_is_the_product_with_the_mass_matrix() {
+    use flexkane::integrators::SecondOrderSystem;
+    use flexkane::sim::{Hold, RobotSystem};
+    let mut rng = Lcg(8);
+    for model in [paper(2, false), mixed_tree(), flexible_chain(6)] {
+        let n = model.dof();
+        let mut data = Data::new(&model);
+        let mut sys = RobotSystem::new(&model);
+        let motor = model
+            .bodies
+            .iter()
+            .find_map(|b| b.motor_coord.or(b.joint_coord));
+        for k in 0..6 {
+            let (q, _) = random_state(&model, &mut rng);
+            let x = rng.vector(n, 1.0);
+            if k == 3 {
+                sys.hold(motor.unwrap(), Hold::Locked);
+            }
+            let m = kane::mass_matrix(&model, &mut data, &q).unwrap().clone();
+            let mx = kane::mass_times(&model, &mut data, &q, &x).unwrap().clone();
+            let want = &m * &x;
+            let err = (&mx - &want).amax();
+            assert!(
+                err <= 1e-12 * m.amax() * x.amax(),
+                "{}: {err:e}",
+                model.name
+            );
+            let mut mhat = DMatrix::zeros(n, n);
+            sys.mass_matrix(0.0, &q, &mut mhat).unwrap();
+            let mut out = DVector::zeros(n);
+            assert!(sys.mass_times(0.0, &q, &x, &mut out).unwrap());
+            let err = (&out - &mhat * &x).amax();
+            assert!(
+                err <= 1e-12 * mhat.amax() * x.amax(),
+                "{} held: {err:e}",
+                model.name
+            );
         }
     }
 }

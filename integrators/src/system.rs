@@ -53,6 +53,18 @@ pub trait SecondOrderSystem {
         q: &DVector<f64>,
         m: &mut DMatrix<f64>,
     ) -> Result<(), SystemError>;
+    /// Writes M(q)·x into `out` without forming M (e.g. by one recursive inverse-dynamics pass)
+    /// and returns `Ok(true)`, or returns `Ok(false)` (the default) when the system has no such
+    /// product: callers then form M by [`SecondOrderSystem::mass_matrix`].
+    fn mass_times(
+        &mut self,
+        _t: f64,
+        _q: &DVector<f64>,
+        _x: &DVector<f64>,
+        _out: &mut DVector<f64>,
+    ) -> Result<bool, SystemError> {
+        Ok(false)
+    }
     /// Prepares products with M(q)⁻¹ for [`SecondOrderSystem::solve_mass`] without forming M
     /// (e.g. by a recursive articulated-body factorization) and returns `Ok(true)`, or returns
     /// `Ok(false)` (the default) when the system has no such solver: the Jacobian of
@@ -532,6 +544,21 @@ impl<'a> SystemHandle<'a> {
         self.stats.mass_evals += 1;
         self.second()?
             .mass_matrix(t, q, m)
+            .map_err(|e| sys_err(t, e))
+    }
+
+    /// M(q)·x without forming M where the system can ([`SecondOrderSystem::mass_times`]):
+    /// `Ok(false)` when it cannot. Not counted in [`Stats`] (it costs about one force
+    /// evaluation).
+    pub fn mass_times(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        x: &DVector<f64>,
+        out: &mut DVector<f64>,
+    ) -> Result<bool, IntegratorError> {
+        self.second()?
+            .mass_times(t, q, x, out)
             .map_err(|e| sys_err(t, e))
     }
 

@@ -182,15 +182,49 @@ pub fn mass_matrix_by_columns<'a>(
     Ok(&data.mass)
 }
 
-fn add_rotor_inertia(model: &Model, data: &mut Data) {
-    for b in &model.bodies[1..] {
+/// `M(q)·x` without forming `M`: one recursive pass at zero speed, without gravity, with
+/// `ẍ = x`, plus the rotors' reflected inertia (`O(N)`, about the cost of a bias pass). The
+/// product is returned (and left in `data`'s pass buffer). No heap allocation.
+///
+/// # Errors
+/// As [`forward_kinematics`], and [`DynamicsError::Dimension`] for an `x` of the wrong length.
+pub fn mass_times<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &DVector<f64>,
+    x: &DVector<f64>,
+) -> Result<&'a DVector<f64>, DynamicsError> {
+    check_all(model, data, &[("q", q), ("x", x)])?;
+    rnea::positions(model, data, q);
+    let no = Pass {
+        gravity: false,
+        geometric: false,
+    };
+    let zero = std::mem::take(&mut data.zero);
+    rnea::pass(model, data, &zero, x, no);
+    data.zero = zero;
+    for (c, ir) in rotors(model) {
+        data.pass[c] += ir * x[c];
+    }
+    Ok(&data.pass)
+}
+
+/// The coordinates that carry a rotor's reflected inertia (the motor coordinate of a flexible
+/// joint, the joint coordinate of a rigid drive) and that inertia [kg·m² or kg].
+fn rotors(model: &Model) -> impl Iterator<Item = (usize, f64)> + '_ {
+    model.bodies[1..].iter().filter_map(|b| {
         let drive = &b.joint.as_ref().expect("non-root body has a joint").drive;
         let ir = drive.reflected_inertia();
-        if ir != 0.0 {
-            if let Some(c) = b.motor_coord.or(b.joint_coord) {
-                data.mass[(c, c)] += ir;
-            }
+        if ir == 0.0 {
+            return None;
         }
+        Some((b.motor_coord.or(b.joint_coord)?, ir))
+    })
+}
+
+fn add_rotor_inertia(model: &Model, data: &mut Data) {
+    for (c, ir) in rotors(model) {
+        data.mass[(c, c)] += ir;
     }
 }
 
@@ -437,13 +471,8 @@ pub fn inverse_dynamics<'a>(
     data.zero = zero;
     data.tau.copy_from(&data.pass);
     data.tau += &data.bias;
-    for b in &model.bodies[1..] {
-        let ir = b.joint.as_ref().expect("joint").drive.reflected_inertia();
-        if ir != 0.0 {
-            if let Some(c) = b.motor_coord.or(b.joint_coord) {
-                data.tau[c] += ir * a[c];
-            }
-        }
+    for (c, ir) in rotors(model) {
+        data.tau[c] += ir * a[c];
     }
     let mut tau = std::mem::take(&mut data.tau);
     add_elastic(model, q, v, &mut tau);

@@ -23,7 +23,8 @@ pub use aba_modal::MODAL_BLOCK_MIN_MODES;
 pub use data::{BodyKinematics, Data};
 pub use dynamics::{
     bias_forces, forward_dynamics, forward_dynamics_prescribed, forward_kinematics,
-    generalized_forces, inverse_dynamics, mass_matrix, mass_matrix_by_columns, DynamicsError,
+    generalized_forces, inverse_dynamics, mass_matrix, mass_matrix_by_columns, mass_times,
+    DynamicsError,
 };
 pub use energy::{energy, tip_deflection, tip_deflections, Energy, TipDeflection};
 pub(crate) use energy::{tip_deflection_of, tip_deflections_of};

@@ -89,6 +89,8 @@ pub struct RobotSystem<'m> {
     held_accel: Vec<(usize, f64)>,
     /// The held coordinates' indices (work array of [`SecondOrderSystem::factor_mass`]).
     held_index: Vec<usize>,
+    /// Work vector of [`SecondOrderSystem::mass_times`].
+    masked: DVector<f64>,
     stiffness: DMatrix<f64>,
     damping: DMatrix<f64>,
     /// The articulated-body workspace when the accelerations take that path.
@@ -111,6 +113,7 @@ impl<'m> RobotSystem<'m> {
             held: Vec::new(),
             held_accel: Vec::with_capacity(n),
             held_index: Vec::with_capacity(n),
+            masked: DVector::zeros(n),
             stiffness,
             damping,
             aba: None,
@@ -341,6 +344,36 @@ impl SecondOrderSystem for RobotSystem<'_> {
             m[(*c, *c)] = 1.0;
         }
         Ok(())
+    }
+
+    /// By one recursive pass (`kane::mass_times`), held coordinates presented as in
+    /// [`SecondOrderSystem::mass_matrix`] (identity rows and columns).
+    fn mass_times(
+        &mut self,
+        _t: f64,
+        q: &DVector<f64>,
+        x: &DVector<f64>,
+        out: &mut DVector<f64>,
+    ) -> Result<bool, SystemError> {
+        self.finite("position", q)?;
+        if self.held.is_empty() {
+            out.copy_from(
+                kane::mass_times(&self.model, &mut self.data, q, x).map_err(system_error)?,
+            );
+            return Ok(true);
+        }
+        // M̂x: the held entries of x do not act on the free rows; the held rows are x's own.
+        self.masked.copy_from(x);
+        for (c, _) in &self.held {
+            self.masked[*c] = 0.0;
+        }
+        out.copy_from(
+            kane::mass_times(&self.model, &mut self.data, q, &self.masked).map_err(system_error)?,
+        );
+        for (c, _) in &self.held {
+            out[*c] = x[*c];
+        }
+        Ok(true)
     }
 
     /// On the articulated-body path (`kane::ForwardPath::ArticulatedBody`): the recursion's

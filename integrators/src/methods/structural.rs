@@ -58,6 +58,8 @@ pub struct GeneralizedAlphaFamily {
     m: DMatrix<f64>,
     f: DVector<f64>,
     r: DVector<f64>,
+    /// The acceleration mix (1 − αm) a₁ + αm a of the residual.
+    mix: DVector<f64>,
     dy: DVector<f64>,
     eq: DVector<f64>,
     kmat: DMatrix<f64>,
@@ -109,6 +111,7 @@ impl GeneralizedAlphaFamily {
             m: DMatrix::zeros(0, 0),
             f: e(),
             r: e(),
+            mix: e(),
             dy: e(),
             eq: e(),
             kmat: DMatrix::zeros(0, 0),
@@ -208,17 +211,18 @@ impl GeneralizedAlphaFamily {
                 self.qa[i] = (1.0 - af) * self.q1[i] + af * self.q[i];
                 self.va[i] = (1.0 - af) * self.v1[i] + af * self.v[i];
             }
-            sys.mass_matrix(ta, &self.qa, &mut self.m)?;
+            // Residual f − M·a_mix at the α-point, M·a_mix by the system's own product where it
+            // has one (no M formed), else from the formed M.
+            for i in 0..n {
+                self.mix[i] = (1.0 - am) * self.a1[i] + am * self.a[i];
+            }
+            if !sys.mass_times(ta, &self.qa, &self.mix, &mut self.r)? {
+                sys.mass_matrix(ta, &self.qa, &mut self.m)?;
+                self.r.gemv(1.0, &self.m, &self.mix, 0.0);
+            }
             sys.force(ta, &self.qa, &self.va, &mut self.f)?;
             for i in 0..n {
-                self.dy[i] = (1.0 - am) * self.a1[i] + am * self.a[i];
-            }
-            for i in 0..n {
-                let mut acc = 0.0;
-                for j in 0..n {
-                    acc += self.m[(i, j)] * self.dy[j];
-                }
-                self.r[i] = self.f[i] - acc;
+                self.r[i] = self.f[i] - self.r[i];
             }
             if !self.lu.is_factorized() {
                 return Ok(false);
@@ -290,6 +294,7 @@ impl Integrator for GeneralizedAlphaFamily {
             &mut self.va,
             &mut self.f,
             &mut self.r,
+            &mut self.mix,
             &mut self.eq,
         ] {
             *v = DVector::zeros(n);
