@@ -115,7 +115,7 @@ struct AbaBody {
     /// The structured elimination of a many-mode linear-kinematics body
     /// ([`super::aba_modal`]), and whether this call uses it (none of its coordinates
     /// prescribed).
-    modal: Option<ModalBlock>,
+    modal: Option<Box<ModalBlock>>,
     structured: bool,
 }
 
@@ -184,7 +184,7 @@ impl AbaData {
                     modal: if i == 0 {
                         None
                     } else {
-                        ModalBlock::new(model, i)
+                        ModalBlock::new(model, i).map(Box::new)
                     },
                     structured: false,
                 }
@@ -284,8 +284,8 @@ pub fn forward_dynamics_aba_prescribed<'a>(
         aba.prescribed[c] = true;
         data.accel[c] = a;
     }
-    factor_pass(model, data, aba)?;
-    solve_pass(model, data, aba)?;
+    inward(model, data, aba, Passes::Both)?;
+    outward(model, data, aba);
     Ok(&data.accel)
 }
 
@@ -316,7 +316,7 @@ pub fn aba_mass_factor(
     for &c in held {
         aba.prescribed[c] = true;
     }
-    factor_pass(model, data, aba)
+    inward(model, data, aba, Passes::Factor)
 }
 
 /// `x ← M̂⁻¹ x` for the factor of the last [`aba_mass_factor`] (`M̂`: `M(q)` with the held
@@ -342,7 +342,8 @@ pub fn aba_mass_solve(
     }
     data.force.as_mut_slice().copy_from_slice(x);
     data.accel.fill(0.0);
-    solve_pass(model, data, aba)?;
+    inward(model, data, aba, Passes::Bias)?;
+    outward(model, data, aba);
     for (c, xc) in x.iter_mut().enumerate() {
         if !aba.prescribed[c] {
             *xc = data.accel[c];
@@ -351,67 +352,89 @@ pub fn aba_mass_solve(
     Ok(())
 }
 
-/// Body masses, parent maps and the inward pass of the articulated inertias (the part of the
-/// elimination that does not depend on the forces), for the coordinates `aba.prescribed`.
-fn factor_pass(model: &Model, data: &Data, aba: &mut AbaData) -> Result<(), DynamicsError> {
+/// Which parts of the inward pass to run: the articulated inertias (independent of the
+/// forces), the biases for `data.force` (after the inertias of the same `q`), or both fused
+/// body by body (one sweep, as a forward-dynamics call does).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Passes {
+    Factor,
+    Bias,
+    Both,
+}
+
+/// The inward pass from the leaves, for the coordinates `aba.prescribed` (their accelerations in
+/// `data.accel`): body masses and parent maps, then per body the elimination of its free local
+/// coordinates — the articulated inertia `Pa` (factor) and the bias `ba` for the forces
+/// `data.force` (bias) — passed to its parent; and the decoupled motors.
+fn inward(
+    model: &Model,
+    data: &mut Data,
+    aba: &mut AbaData,
+    passes: Passes,
+) -> Result<(), DynamicsError> {
+    let (factor, bias) = (passes != Passes::Bias, passes != Passes::Factor);
     let nb = model.bodies.len();
-    for i in 1..nb {
-        let ab = &mut aba.bodies[i];
-        ab.structured = match ab.modal.as_mut() {
-            Some(mb) if !ab.coords.iter().any(|&g| aba.prescribed[g]) => {
-                mb.reset_child();
-                true
+    if factor {
+        for i in 1..nb {
+            let ab = &mut aba.bodies[i];
+            ab.structured = match ab.modal.as_mut() {
+                Some(mb) if !ab.coords.iter().any(|&g| aba.prescribed[g]) => {
+                    mb.reset_child();
+                    true
+                }
+                _ => false,
+            };
+            init_body(model, data, ab, i);
+        }
+    }
+    if bias {
+        data.drive.fill(0.0);
+        for &(mc, ir) in &aba.motors {
+            if aba.prescribed[mc] {
+                data.drive[mc] = ir * data.accel[mc] - data.force[mc];
+            } else if !(ir > 0.0) || !ir.is_finite() {
+                return Err(not_pd(model, mc, ir));
+            } else {
+                data.accel[mc] = data.force[mc] / ir;
             }
-            _ => false,
-        };
-        init_body(model, data, ab, i);
+        }
+        for ab in &mut aba.bodies[1..] {
+            ab.b.fill(0.0);
+        }
     }
     for i in (1..nb).rev() {
-        if aba.bodies[i].structured {
-            factor_structured(model, data, &mut aba.bodies[i], i)?;
-        } else {
-            factor_body(model, &aba.prescribed, &mut aba.bodies[i])?;
+        let ab = &mut aba.bodies[i];
+        if factor {
+            if ab.structured {
+                factor_structured(model, data, ab, i)?;
+            } else {
+                factor_body(model, &aba.prescribed, ab)?;
+            }
         }
-        let parent = aba.bodies[i].parent;
+        if bias {
+            if ab.structured {
+                bias_structured(model, data, ab, i);
+            } else {
+                bias_body(data, ab);
+            }
+        }
+        let parent = ab.parent;
         if parent > 0 {
             let (head, tail) = aba.bodies.split_at_mut(i);
-            propagate_inertia(&mut tail[0], &mut head[parent]);
+            if factor {
+                propagate_inertia(&mut tail[0], &mut head[parent]);
+            }
+            if bias {
+                propagate_bias(&tail[0], &mut head[parent]);
+            }
         }
     }
     Ok(())
 }
 
-/// The force part after [`factor_pass`]: the decoupled motors, the inward bias pass for the
-/// forces `data.force` (the prescribed accelerations in `data.accel`), and the outward pass of
-/// the accelerations from the fixed root.
-fn solve_pass(model: &Model, data: &mut Data, aba: &mut AbaData) -> Result<(), DynamicsError> {
-    data.drive.fill(0.0);
-    for &(mc, ir) in &aba.motors {
-        if aba.prescribed[mc] {
-            data.drive[mc] = ir * data.accel[mc] - data.force[mc];
-        } else if !(ir > 0.0) || !ir.is_finite() {
-            return Err(not_pd(model, mc, ir));
-        } else {
-            data.accel[mc] = data.force[mc] / ir;
-        }
-    }
-    let nb = model.bodies.len();
-    for ab in &mut aba.bodies[1..] {
-        ab.b.fill(0.0);
-    }
-    for i in (1..nb).rev() {
-        if aba.bodies[i].structured {
-            bias_structured(model, data, &mut aba.bodies[i], i);
-        } else {
-            bias_body(data, &mut aba.bodies[i]);
-        }
-        let parent = aba.bodies[i].parent;
-        if parent > 0 {
-            let (head, tail) = aba.bodies.split_at_mut(i);
-            propagate_bias(&tail[0], &mut head[parent]);
-        }
-    }
-    for i in 1..nb {
+/// The outward pass of the accelerations from the fixed root (after the inward biases).
+fn outward(model: &Model, data: &mut Data, aba: &mut AbaData) {
+    for i in 1..model.bodies.len() {
         let parent = aba.bodies[i].parent;
         let (head, tail) = aba.bodies.split_at_mut(i);
         let body = &mut tail[0];
@@ -428,7 +451,6 @@ fn solve_pass(model: &Model, data: &mut Data, aba: &mut AbaData) -> Result<(), D
             accelerate(data, body, &a6);
         }
     }
-    Ok(())
 }
 
 /// The lengths of `vectors`, `aba`'s model and the coordinate `indices` (`index_what`) against
