@@ -14,9 +14,11 @@
 //! (I + B̃ᵀ C B̃)⁻¹ v = v + Q₀ (K⁻¹ p − p),   p = Q₀ᵀ v,   K = I + (R₀Tᵀ) C (R₀Tᵀ)ᵀ  (r × r),
 //! ```
 //!
-//! a projection plus a small Cholesky solve: backward stable like a dense Cholesky of the
-//! block (the Woodbury form `I − B̃ᵀ C (I + G C)⁻¹ B̃` is not: it cancels where the child's
-//! inertia dominates, which on the paper robot cost three digits). The joint row is eliminated by
+//! a projection plus a small Cholesky solve, with a normwise backward error at the rounding
+//! level (measured up to 4e-16 on the paper robot with 4–32 modes per direction, where the dense
+//! Cholesky of M gives up to 5e-17; `tests/aba.rs`). The Woodbury form
+//! `I − B̃ᵀ C (I + G C)⁻¹ B̃` is not usable: it cancels where the child's inertia dominates,
+//! which on the paper robot cost three digits (backward error 1.3e-15). The joint row is eliminated by
 //! bordering (a Schur complement on the joint coordinate after the modes). The body's own coupling rows
 //! `[Ẽ_k; h_k]` are `E_k` and `axial(P_k) + y_k × d_k` (`super::beam`), whose only
 //! configuration-dependent part `y_k × d_k = σ_k a` lies along the beam axis `a` (the modes of one
