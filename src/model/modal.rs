@@ -923,13 +923,17 @@ impl BeamModes {
             return g;
         }
         let (xs, ws) = self.rule_to(x);
+        let mut slope = vec![0.0; n];
         for (&xi, &w) in xs.iter().zip(&ws) {
+            // Each shape once per node (not once per pair).
+            for (s, f) in slope.iter_mut().zip(&self.shapes) {
+                *s = f.eval(xi).1;
+            }
             for j in 0..n {
                 for k in 0..n {
                     let same = self.directions[j].dot(&self.directions[k]);
                     if same.abs() > 0.5 {
-                        g[(j, k)] +=
-                            self.shapes[j].eval(xi).1 * self.shapes[k].eval(xi).1 * w * same;
+                        g[(j, k)] += slope[j] * slope[k] * w * same;
                     }
                 }
             }
@@ -956,15 +960,21 @@ impl BeamModes {
             return k;
         }
         let (xs, ws) = self.rule_to(x);
+        let mut sc = vec![(0.0, 0.0); n];
         for (&xi, &w) in xs.iter().zip(&ws) {
+            // Each shape once per node (not once per pair): (φ′, φ″).
+            for (v, f) in sc.iter_mut().zip(&self.shapes) {
+                let (_, s, c) = f.eval(xi);
+                *v = (s, c);
+            }
             for j in 0..n {
-                let (_, sj, cj) = self.shapes[j].eval(xi);
+                let (sj, cj) = sc[j];
                 for l in 0..n {
                     let c = self
                         .axis
                         .dot(&self.directions[j].cross(&self.directions[l]));
                     if c.abs() > 1e-12 {
-                        let (_, sl, cl) = self.shapes[l].eval(xi);
+                        let (sl, cl) = sc[l];
                         k[(j, l)] += 0.5 * c * (sj * cl - cj * sl) * w;
                     }
                 }
