@@ -279,7 +279,6 @@ pub fn forward_dynamics_aba_prescribed<'a>(
     super::dynamics::rhs(model, data, q, v, tau);
     aba.prescribed.fill(false);
     data.accel.fill(0.0);
-    data.drive.fill(0.0);
     for &(c, a) in prescribed {
         aba.prescribed[c] = true;
         data.accel[c] = a;

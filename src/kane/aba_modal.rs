@@ -57,8 +57,6 @@ pub(super) struct ModalBlock {
     l: DMatrix<f64>,
     /// Beam axis `a` (body frame).
     axis: Vector3<f64>,
-    /// `axial(P_k)`: the constant part of `h_k`.
-    hk0: Vec<Vector3<f64>>,
     /// Rows of `L⁻¹ [E | axial(P)]` (m × 6).
     own0: Vec<Vector6<f64>>,
     /// `a` in the six-vector layout (angular part).
@@ -188,7 +186,6 @@ impl ModalBlock {
         Some(ModalBlock {
             l,
             axis: a,
-            hk0,
             own0,
             axis6: Vector6::new(0.0, 0.0, 0.0, a.x, a.y, a.z),
             child,
@@ -226,29 +223,22 @@ impl ModalBlock {
         self.k.tr_solve_lower_triangular_mut(x);
     }
 
-    /// `S⁻¹ v` in place for `S = I + B̃ᵀ C B̃`: `v + Q₀ (K⁻¹p − p)`, `p = Q₀ᵀ v`.
-    fn s_inv(&self, v: &mut DVector<f64>) {
+    /// `ũ_m ← S⁻¹ ũ_m` for `S = I + B̃ᵀ C B̃`: `ũ_m + Q₀ (K⁻¹p − p)`, `p = Q₀ᵀ ũ_m`.
+    fn solve_um(&mut self) {
         if self.child.is_none() {
             return;
         }
         let p = self
             .q0
             .iter()
-            .zip(v.iter())
+            .zip(self.um.iter())
             .fold(Vector6::zeros(), |acc, (q, x)| acc + q * *x);
         let mut y = p;
         self.k_solve(&mut y);
         let d = y - p;
-        for (x, q) in v.iter_mut().zip(&self.q0) {
+        for (x, q) in self.um.iter_mut().zip(&self.q0) {
             *x += q.dot(&d);
         }
-    }
-
-    /// `ũ_m ← S⁻¹ ũ_m`.
-    fn solve_um(&mut self) {
-        let mut um = std::mem::take(&mut self.um);
-        self.s_inv(&mut um);
-        self.um = um;
     }
 
     /// The inertia part of the elimination of the body's joint (`joint`: motion subspace and
@@ -267,7 +257,7 @@ impl ModalBlock {
         let fs = data.flex[i].as_ref().expect("flexible body has its sums");
         // Ỹ_m own rows: L⁻¹[E | axial(P)] + (L⁻¹σ) a, σ_k = (h_k − axial(P_k))·a.
         for k in 0..n {
-            self.sig[k] = (fs.hk[k] - self.hk0[k]).dot(&self.axis);
+            self.sig[k] = (fs.hk[k] - fs.hk0[k]).dot(&self.axis);
         }
         self.l.solve_lower_triangular_mut(&mut self.sig);
         for k in 0..n {

@@ -63,9 +63,10 @@ pub(crate) struct FlexState {
     pub r: DMatrix<f64>,
     /// `A_jk = ∫ρ φ_j (He)_k` \[kg\] (second order).
     pub a: DMatrix<f64>,
-    /// The constant parts: `m_jk d_j·d_k`, `axial(P_k)`, `P_kᵀ`, `tr P_k`.
+    /// The constant parts: `m_jk d_j·d_k`, `axial(P_k)` (the configuration-independent part of
+    /// `h_k`), `P_kᵀ`, `tr P_k`.
     r0: DMatrix<f64>,
-    hk0: Vec<Vector3<f64>>,
+    pub(crate) hk0: Vec<Vector3<f64>>,
     w0: Vec<Matrix3<f64>>,
     trw0: Vec<f64>,
     /// Scratch: `He`-type vectors of length n.
