@@ -11,8 +11,11 @@
 //! half size as RADAU5 does for its `M1 = M2 = n/2` structure: with J = [[0, I], [A_q, A_v]],
 //! (c·I − J)·[x₁; x₂] = [r₁; r₂] becomes (c·I − A_v − A_q/c)·x₂ = r₂ + A_q·r₁/c,
 //! x₁ = (r₁ + x₂)/c, for the real shift c = γ̂/h and the complex one c = (α̂ + iβ̂)/h: one eighth
-//! of the factorization work. The factorizations are done in place in buffers allocated at
-//! `init` ([`DenseLu`]).
+//! of the factorization work. When the system gives its mass matrix M and analytic tangents K, C
+//! ([`SystemHandle::second_order_matrices`]; A_q = −M⁻¹K, A_v = −M⁻¹C), the matrix is built
+//! without M⁻¹: (c·M + C + K/c)·x₂ = M·r₂ − K·r₁/c, the same matrix times M, so no M⁻¹K and
+//! M⁻¹C are formed per Jacobian (2m solves with M saved; one more m × m product per solve). The
+//! factorizations are done in place in buffers allocated at `init` ([`DenseLu`]).
 //!
 //! As in RADAU5 the user tolerances are transformed: rtol' = 0.1·rtol^(2/3),
 //! atol' = rtol'·atol/rtol. One "factorization" counts the pair (real + complex) as RADAU5's NDEC.
@@ -138,8 +141,14 @@ struct Linear {
     complex: DenseLu<Complex<f64>>,
     /// The real and complex shifts of the last factorization.
     shift: (f64, Complex<f64>),
-    /// A_q = ∂a/∂q, the lower-left block of J (reduced form only).
+    /// A_q = ∂a/∂q, the lower-left block of J (reduced form from J only).
     aq: DMatrix<f64>,
+    /// Whether the matrices come from M, K, C (`mass`, `stiff`, `damp`) rather than from J.
+    structural: bool,
+    /// M, K = −∂f/∂q and C = −∂f/∂v of the second-order form (reduced form only).
+    mass: DMatrix<f64>,
+    stiff: DMatrix<f64>,
+    damp: DMatrix<f64>,
     work: DVector<f64>,
     cwork: DVector<Complex<f64>>,
 }
@@ -154,7 +163,11 @@ impl Linear {
             complex: DenseLu::new(nd),
             shift: (0.0, Complex::new(0.0, 0.0)),
             aq: DMatrix::zeros(m, m),
-            work: DVector::zeros(2 * m),
+            structural: false,
+            mass: DMatrix::zeros(m, m),
+            stiff: DMatrix::zeros(m, m),
+            damp: DMatrix::zeros(m, m),
+            work: DVector::zeros(4 * m),
             cwork: DVector::zeros(nd),
         }
     }
@@ -178,6 +191,23 @@ impl Linear {
                         e2[(i, j)] = Complex::new(-jac[(i, j)], 0.0);
                     }
                     e2[(j, j)] += c;
+                }
+            }
+            Some(m) if self.structural => {
+                let (mm, kk, cc) = (&self.mass, &self.stiff, &self.damp);
+                let inv1 = 1.0 / fac1;
+                let e1 = self.real.matrix_mut();
+                for j in 0..m {
+                    for i in 0..m {
+                        e1[(i, j)] = fac1 * mm[(i, j)] + cc[(i, j)] + kk[(i, j)] * inv1;
+                    }
+                }
+                let invc = Complex::new(1.0, 0.0) / c;
+                let e2 = self.complex.matrix_mut();
+                for j in 0..m {
+                    for i in 0..m {
+                        e2[(i, j)] = c * mm[(i, j)] + invc * kk[(i, j)] + cc[(i, j)];
+                    }
                 }
             }
             Some(m) => {
@@ -210,6 +240,19 @@ impl Linear {
         let fac1 = self.shift.0;
         match self.reduced {
             None => self.real.solve_in_place(v.as_mut_slice()),
+            Some(m) if self.structural => {
+                let (r1, r2) = v.as_mut_slice().split_at_mut(m);
+                let (mr2, kr1) = self.work.as_mut_slice()[..2 * m].split_at_mut(m);
+                mat_vec(&self.mass, r2, mr2);
+                mat_vec(&self.stiff, r1, kr1);
+                for i in 0..m {
+                    r2[i] = mr2[i] - kr1[i] / fac1;
+                }
+                self.real.solve_in_place(r2);
+                for i in 0..m {
+                    r1[i] = (r1[i] + r2[i]) / fac1;
+                }
+            }
             Some(m) => {
                 let (r1, r2) = v.as_mut_slice().split_at_mut(m);
                 let w = &mut self.work.as_mut_slice()[..m];
@@ -222,6 +265,25 @@ impl Linear {
                     r1[i] = (r1[i] + r2[i]) / fac1;
                 }
             }
+        }
+    }
+
+    /// The reduced complex solve's last part: with x₂ in `cwork`, x₁ = (r₁ + x₂)/c, both written
+    /// back into `re`, `im` (`invc` = 1/c).
+    fn complex_back_substitute(
+        &self,
+        m: usize,
+        invc: Complex<f64>,
+        re: &mut DVector<f64>,
+        im: &mut DVector<f64>,
+    ) {
+        for i in 0..m {
+            let x2 = self.cwork[i];
+            let x1 = (Complex::new(re[i], im[i]) + x2) * invc;
+            re[i] = x1.re;
+            im[i] = x1.im;
+            re[m + i] = x2.re;
+            im[m + i] = x2.im;
         }
     }
 
@@ -239,8 +301,23 @@ impl Linear {
                     im[i] = self.cwork[i].im;
                 }
             }
+            Some(m) if self.structural => {
+                let invc = Complex::new(1.0, 0.0) / c;
+                let (mr, rest) = self.work.as_mut_slice().split_at_mut(m);
+                let (mi, rest) = rest.split_at_mut(m);
+                let (kr, ki) = rest.split_at_mut(m);
+                mat_vec(&self.mass, &re.as_slice()[m..], mr);
+                mat_vec(&self.mass, &im.as_slice()[m..], mi);
+                mat_vec(&self.stiff, &re.as_slice()[..m], kr);
+                mat_vec(&self.stiff, &im.as_slice()[..m], ki);
+                for i in 0..m {
+                    self.cwork[i] = Complex::new(mr[i], mi[i]) - Complex::new(kr[i], ki[i]) * invc;
+                }
+                self.complex.solve_in_place(self.cwork.as_mut_slice());
+                self.complex_back_substitute(m, invc, re, im);
+            }
             Some(m) => {
-                let (wr, wi) = self.work.as_mut_slice().split_at_mut(m);
+                let (wr, wi) = self.work.as_mut_slice()[..2 * m].split_at_mut(m);
                 mat_vec(&self.aq, &re.as_slice()[..m], wr);
                 mat_vec(&self.aq, &im.as_slice()[..m], wi);
                 let invc = Complex::new(1.0, 0.0) / c;
@@ -249,14 +326,7 @@ impl Linear {
                         Complex::new(re[m + i], im[m + i]) + Complex::new(wr[i], wi[i]) * invc;
                 }
                 self.complex.solve_in_place(self.cwork.as_mut_slice());
-                for i in 0..m {
-                    let x2 = self.cwork[i];
-                    let x1 = (Complex::new(re[i], im[i]) + x2) * invc;
-                    re[i] = x1.re;
-                    im[i] = x1.im;
-                    re[m + i] = x2.re;
-                    im[m + i] = x2.im;
-                }
+                self.complex_back_substitute(m, invc, re, im);
             }
         }
     }
@@ -419,7 +489,18 @@ impl Radau5 {
         h: f64,
     ) -> Result<bool, IntegratorError> {
         if !self.jac_valid {
-            sys.jacobian(self.t, &self.y, Some(&self.f0), &mut self.jac)?;
+            let lin = &mut self.lin;
+            lin.structural = lin.reduced.is_some()
+                && sys.second_order_matrices(
+                    self.t,
+                    &self.y,
+                    &mut lin.mass,
+                    &mut lin.stiff,
+                    &mut lin.damp,
+                )?;
+            if !lin.structural {
+                sys.jacobian(self.t, &self.y, Some(&self.f0), &mut self.jac)?;
+            }
             self.jac_valid = true;
             self.caljac = true;
             self.lu_valid = false;
