@@ -574,41 +574,6 @@ impl<'a> SystemHandle<'a> {
         self.second()?.force(t, q, v, f).map_err(|e| sys_err(t, e))
     }
 
-    /// The matrices of the second-order form at `y = [q; v]`, for methods that build their
-    /// iteration matrices from them instead of from J = [[0, I], [−M⁻¹K, −M⁻¹C]]: the mass matrix
-    /// M(q) into `m` and the analytic tangents K = −∂f/∂q, C = −∂f/∂v into `k` and `c`.
-    /// `Ok(false)` (nothing counted) for a first-order system or one without both analytic
-    /// tangents; otherwise counts one Jacobian and one mass-matrix evaluation. No allocation.
-    pub fn second_order_matrices(
-        &mut self,
-        t: f64,
-        y: &DVector<f64>,
-        m: &mut DMatrix<f64>,
-        k: &mut DMatrix<f64>,
-        c: &mut DMatrix<f64>,
-    ) -> Result<bool, IntegratorError> {
-        let Kind::Second(a) = &mut self.kind else {
-            return Ok(false);
-        };
-        a.split(y);
-        let (q, v) = (&a.q, &a.v);
-        if !a
-            .sys
-            .tangent_stiffness(t, q, v, k)
-            .map_err(|e| sys_err(t, e))?
-            || !a
-                .sys
-                .tangent_damping(t, q, v, c)
-                .map_err(|e| sys_err(t, e))?
-        {
-            return Ok(false);
-        }
-        a.sys.mass_matrix(t, q, m).map_err(|e| sys_err(t, e))?;
-        self.stats.jacobian_evals += 1;
-        self.stats.mass_evals += 1;
-        Ok(true)
-    }
-
     /// Tangent stiffness K = −∂f/∂q and damping C = −∂f/∂v at (t, q, v): analytic where the
     /// system provides them, forward differences of the force otherwise (n force evaluations
     /// each). Counts one Jacobian evaluation.

@@ -7,15 +7,15 @@
 //! Gustafsson's predictive controller; Newton starts from the extrapolated collocation
 //! polynomial of the previous step, which also gives the dense output.
 //!
-//! For a second-order system (y = [q; v], y' = [v; a]) the two linear systems are reduced to
-//! half size as RADAU5 does for its `M1 = M2 = n/2` structure: with J = [[0, I], [A_q, A_v]],
-//! (c·I − J)·[x₁; x₂] = [r₁; r₂] becomes (c·I − A_v − A_q/c)·x₂ = r₂ + A_q·r₁/c,
-//! x₁ = (r₁ + x₂)/c, for the real shift c = γ̂/h and the complex one c = (α̂ + iβ̂)/h: one eighth
-//! of the factorization work. When the system gives its mass matrix M and analytic tangents K, C
-//! ([`SystemHandle::second_order_matrices`]; A_q = −M⁻¹K, A_v = −M⁻¹C), the matrix is built
-//! without M⁻¹: (c·M + C + K/c)·x₂ = M·r₂ − K·r₁/c, the same matrix times M, so no M⁻¹K and
-//! M⁻¹C are formed per Jacobian (2m solves with M saved; one more m × m product per solve). The
-//! factorizations are done in place in buffers allocated at `init` ([`DenseLu`]).
+//! For a second-order system (y = [q; v], y' = [v; a], M(q)·a = f(q, v)) the two linear systems
+//! are reduced to half size as RADAU5 does for its `M1 = M2 = n/2` structure, and built from
+//! the mass matrix and the tangents K = −∂f/∂q, C = −∂f/∂v ([`SystemHandle::mass_matrix`],
+//! [`SystemHandle::tangents`], as the structural methods take them): with
+//! J = [[0, I], [−M⁻¹K, −M⁻¹C]], (c·I − J)·[x₁; x₂] = [r₁; r₂] becomes
+//! (c·M + C + K/c)·x₂ = M·r₂ − K·r₁/c, x₁ = (r₁ + x₂)/c, for the real shift c = γ̂/h and the
+//! complex one c = (α̂ + iβ̂)/h: one eighth of the factorization work, and no M⁻¹K, M⁻¹C per
+//! Jacobian. The factorizations are done in place in buffers allocated at `init`
+//! ([`DenseLu`]).
 //!
 //! As in RADAU5 the user tolerances are transformed: rtol' = 0.1·rtol^(2/3),
 //! atol' = rtol'·atol/rtol. One "factorization" counts the pair (real + complex) as RADAU5's NDEC.
@@ -132,8 +132,8 @@ pub fn radau_eigenvalues() -> (f64, f64, f64) {
     (c.u1, c.alph, c.beta)
 }
 
-/// The real and complex iteration matrices γ̂/h·I − J and (α̂ + iβ̂)/h·I − J, factorized, full
-/// size or reduced by the second-order structure (module docs).
+/// The real and complex iteration matrices γ̂/h·I − J and (α̂ + iβ̂)/h·I − J, factorized: full
+/// size from J, or reduced by the second-order structure and built from M, K, C (module docs).
 struct Linear {
     /// Number m of coordinates when y = [q; v] (reduced systems of size m), else `None`.
     reduced: Option<usize>,
@@ -141,14 +141,15 @@ struct Linear {
     complex: DenseLu<Complex<f64>>,
     /// The real and complex shifts of the last factorization.
     shift: (f64, Complex<f64>),
-    /// A_q = ∂a/∂q, the lower-left block of J (reduced form from J only).
-    aq: DMatrix<f64>,
-    /// Whether the matrices come from M, K, C (`mass`, `stiff`, `damp`) rather than from J.
-    structural: bool,
-    /// M, K = −∂f/∂q and C = −∂f/∂v of the second-order form (reduced form only).
+    /// J (full form only; 0 × 0 in the reduced form).
+    jac: DMatrix<f64>,
+    /// M, K = −∂f/∂q and C = −∂f/∂v of the second-order form, and the q, v they were taken
+    /// at (reduced form only; 0 × 0 in the full form).
     mass: DMatrix<f64>,
     stiff: DMatrix<f64>,
     damp: DMatrix<f64>,
+    q: DVector<f64>,
+    v: DVector<f64>,
     work: DVector<f64>,
     cwork: DVector<Complex<f64>>,
 }
@@ -162,21 +163,27 @@ impl Linear {
             real: DenseLu::new(nd),
             complex: DenseLu::new(nd),
             shift: (0.0, Complex::new(0.0, 0.0)),
-            aq: DMatrix::zeros(m, m),
-            structural: false,
+            jac: if reduced.is_some() {
+                DMatrix::zeros(0, 0)
+            } else {
+                DMatrix::zeros(n, n)
+            },
             mass: DMatrix::zeros(m, m),
             stiff: DMatrix::zeros(m, m),
             damp: DMatrix::zeros(m, m),
+            q: DVector::zeros(m),
+            v: DVector::zeros(m),
             work: DVector::zeros(4 * m),
             cwork: DVector::zeros(nd),
         }
     }
 
     /// Builds and factorizes both matrices; false if either is singular.
-    fn factor(&mut self, jac: &DMatrix<f64>, fac1: f64, c: Complex<f64>) -> bool {
+    fn factor(&mut self, fac1: f64, c: Complex<f64>) -> bool {
         self.shift = (fac1, c);
         match self.reduced {
             None => {
+                let jac = &self.jac;
                 let n = jac.nrows();
                 let e1 = self.real.matrix_mut();
                 for j in 0..n {
@@ -193,7 +200,7 @@ impl Linear {
                     e2[(j, j)] += c;
                 }
             }
-            Some(m) if self.structural => {
+            Some(m) => {
                 let (mm, kk, cc) = (&self.mass, &self.stiff, &self.damp);
                 let inv1 = 1.0 / fac1;
                 let e1 = self.real.matrix_mut();
@@ -210,25 +217,6 @@ impl Linear {
                     }
                 }
             }
-            Some(m) => {
-                self.aq.copy_from(&jac.view((m, 0), (m, m)));
-                let (inv1, invc) = (1.0 / fac1, Complex::new(1.0, 0.0) / c);
-                let e1 = self.real.matrix_mut();
-                for j in 0..m {
-                    for i in 0..m {
-                        e1[(i, j)] = -jac[(m + i, m + j)] - jac[(m + i, j)] * inv1;
-                    }
-                    e1[(j, j)] += fac1;
-                }
-                let e2 = self.complex.matrix_mut();
-                for j in 0..m {
-                    for i in 0..m {
-                        e2[(i, j)] =
-                            Complex::new(-jac[(m + i, m + j)], 0.0) - invc * jac[(m + i, j)];
-                    }
-                    e2[(j, j)] += c;
-                }
-            }
         }
         let ok1 = self.real.factorize();
         let ok2 = self.complex.factorize();
@@ -240,7 +228,7 @@ impl Linear {
         let fac1 = self.shift.0;
         match self.reduced {
             None => self.real.solve_in_place(v.as_mut_slice()),
-            Some(m) if self.structural => {
+            Some(m) => {
                 let (r1, r2) = v.as_mut_slice().split_at_mut(m);
                 let (mr2, kr1) = self.work.as_mut_slice()[..2 * m].split_at_mut(m);
                 mat_vec(&self.mass, r2, mr2);
@@ -253,37 +241,6 @@ impl Linear {
                     r1[i] = (r1[i] + r2[i]) / fac1;
                 }
             }
-            Some(m) => {
-                let (r1, r2) = v.as_mut_slice().split_at_mut(m);
-                let w = &mut self.work.as_mut_slice()[..m];
-                mat_vec(&self.aq, r1, w);
-                for i in 0..m {
-                    r2[i] += w[i] / fac1;
-                }
-                self.real.solve_in_place(r2);
-                for i in 0..m {
-                    r1[i] = (r1[i] + r2[i]) / fac1;
-                }
-            }
-        }
-    }
-
-    /// The reduced complex solve's last part: with x₂ in `cwork`, x₁ = (r₁ + x₂)/c, both written
-    /// back into `re`, `im` (`invc` = 1/c).
-    fn complex_back_substitute(
-        &self,
-        m: usize,
-        invc: Complex<f64>,
-        re: &mut DVector<f64>,
-        im: &mut DVector<f64>,
-    ) {
-        for i in 0..m {
-            let x2 = self.cwork[i];
-            let x1 = (Complex::new(re[i], im[i]) + x2) * invc;
-            re[i] = x1.re;
-            im[i] = x1.im;
-            re[m + i] = x2.re;
-            im[m + i] = x2.im;
         }
     }
 
@@ -301,7 +258,7 @@ impl Linear {
                     im[i] = self.cwork[i].im;
                 }
             }
-            Some(m) if self.structural => {
+            Some(m) => {
                 let invc = Complex::new(1.0, 0.0) / c;
                 let (mr, rest) = self.work.as_mut_slice().split_at_mut(m);
                 let (mi, rest) = rest.split_at_mut(m);
@@ -314,19 +271,14 @@ impl Linear {
                     self.cwork[i] = Complex::new(mr[i], mi[i]) - Complex::new(kr[i], ki[i]) * invc;
                 }
                 self.complex.solve_in_place(self.cwork.as_mut_slice());
-                self.complex_back_substitute(m, invc, re, im);
-            }
-            Some(m) => {
-                let (wr, wi) = self.work.as_mut_slice()[..2 * m].split_at_mut(m);
-                mat_vec(&self.aq, &re.as_slice()[..m], wr);
-                mat_vec(&self.aq, &im.as_slice()[..m], wi);
-                let invc = Complex::new(1.0, 0.0) / c;
                 for i in 0..m {
-                    self.cwork[i] =
-                        Complex::new(re[m + i], im[m + i]) + Complex::new(wr[i], wi[i]) * invc;
+                    let x2 = self.cwork[i];
+                    let x1 = (Complex::new(re[i], im[i]) + x2) * invc;
+                    re[i] = x1.re;
+                    im[i] = x1.im;
+                    re[m + i] = x2.re;
+                    im[m + i] = x2.im;
                 }
-                self.complex.solve_in_place(self.cwork.as_mut_slice());
-                self.complex_back_substitute(m, invc, re, im);
             }
         }
     }
@@ -381,7 +333,6 @@ pub struct Radau5 {
     scal: DVector<f64>,
     tmp: DVector<f64>,
     ftmp: DVector<f64>,
-    jac: DMatrix<f64>,
     lin: Linear,
     lu_valid: bool,
     lu_h: f64,
@@ -422,7 +373,6 @@ impl Radau5 {
             scal: e(),
             tmp: e(),
             ftmp: e(),
-            jac: DMatrix::zeros(0, 0),
             lin: Linear::new(0, None),
             lu_valid: false,
             lu_h: 0.0,
@@ -446,7 +396,6 @@ impl Radau5 {
     fn factor(&mut self, sys: &mut SystemHandle<'_>, h: f64) -> bool {
         sys.stats.factorizations += 1;
         let ok = self.lin.factor(
-            &self.jac,
             self.k.u1 / h,
             Complex::new(self.k.alph / h, self.k.beta / h),
         );
@@ -490,16 +439,16 @@ impl Radau5 {
     ) -> Result<bool, IntegratorError> {
         if !self.jac_valid {
             let lin = &mut self.lin;
-            lin.structural = lin.reduced.is_some()
-                && sys.second_order_matrices(
-                    self.t,
-                    &self.y,
-                    &mut lin.mass,
-                    &mut lin.stiff,
-                    &mut lin.damp,
-                )?;
-            if !lin.structural {
-                sys.jacobian(self.t, &self.y, Some(&self.f0), &mut self.jac)?;
+            match lin.reduced {
+                None => {
+                    sys.jacobian(self.t, &self.y, Some(&self.f0), &mut lin.jac)?;
+                }
+                Some(m) => {
+                    lin.q.copy_from(&self.y.rows(0, m));
+                    lin.v.copy_from(&self.y.rows(m, m));
+                    sys.mass_matrix(self.t, &lin.q, &mut lin.mass)?;
+                    sys.tangents(self.t, &lin.q, &lin.v, &mut lin.stiff, &mut lin.damp)?;
+                }
             }
             self.jac_valid = true;
             self.caljac = true;
@@ -826,7 +775,6 @@ impl Integrator for Radau5 {
         self.scal = e();
         self.tmp = e();
         self.ftmp = e();
-        self.jac = DMatrix::zeros(n, n);
         self.jac_valid = false;
         let reduced = sys.second_order_dim().filter(|&m| 2 * m == n);
         self.lin = Linear::new(n, reduced);
