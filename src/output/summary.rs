@@ -218,6 +218,29 @@ pub struct IntegratorStats {
     pub factorizations: u64,
     /// Newton iterations, all steps together.
     pub newton_iterations: u64,
+    /// Mass-matrix evaluations (the implicit methods' iteration matrices of a second-order
+    /// system; absent from summaries written before it was recorded).
+    #[serde(default)]
+    pub mass_evals: u64,
+    /// Newton iterations that failed to converge (each rejected its step and retried it
+    /// smaller; absent from summaries written before it was recorded).
+    #[serde(default)]
+    pub newton_failures: u64,
+}
+
+impl From<&flexkane_integrators::Stats> for IntegratorStats {
+    fn from(s: &flexkane_integrators::Stats) -> Self {
+        IntegratorStats {
+            accepted_steps: s.accepted_steps,
+            rejected_steps: s.rejected_steps,
+            f_evals: s.f_evals,
+            jacobian_evals: s.jacobian_evals,
+            factorizations: s.factorizations,
+            newton_iterations: s.newton_iterations,
+            mass_evals: s.mass_evals,
+            newton_failures: s.newton_failures,
+        }
+    }
 }
 
 pub use crate::sim::StopReason;

@@ -159,15 +159,7 @@ fn run_model(
     let drift = writer.energy_drift();
     writer.finish()?;
     let mut summary = Summary::new(inputs, model);
-    let stats = &result.stats;
-    summary.integrator = IntegratorStats {
-        accepted_steps: stats.accepted_steps,
-        rejected_steps: stats.rejected_steps,
-        f_evals: stats.f_evals,
-        jacobian_evals: stats.jacobian_evals,
-        factorizations: stats.factorizations,
-        newton_iterations: stats.newton_iterations,
-    };
+    summary.integrator = IntegratorStats::from(&result.stats);
     summary.wall_time = wall_time;
     summary.final_time = result.t;
     summary.stop = result.status.clone();

@@ -489,15 +489,7 @@ pub fn run_tracking(
         working_dir: std::env::current_dir().ok(),
     };
     let mut summary = Summary::new(inputs, &model);
-    let st = sim.stats();
-    summary.integrator = IntegratorStats {
-        accepted_steps: st.accepted_steps,
-        rejected_steps: st.rejected_steps,
-        f_evals: st.f_evals,
-        jacobian_evals: st.jacobian_evals,
-        factorizations: st.factorizations,
-        newton_iterations: st.newton_iterations,
-    };
+    summary.integrator = IntegratorStats::from(sim.stats());
     summary.final_time = result.t;
     summary.wall_time = wall_time;
     summary.max_tip = max_tip;
