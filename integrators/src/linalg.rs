@@ -155,12 +155,12 @@ pub fn cholesky_leading_in_place(a: &mut DMatrix<f64>, n: usize) -> Result<(), (
     let s = a.as_mut_slice();
     for j in 0..n {
         // a[j..n, j] −= L[j..n, 0..j]·L[j, 0..j]ᵀ, column by column.
+        let (left, right) = s.split_at_mut(j * stride);
+        let col_j = &mut right[j..n];
         for k in 0..j {
-            let ljk = s[j + k * stride];
+            let ljk = left[j + k * stride];
             if ljk != 0.0 {
-                let (left, right) = s.split_at_mut(j * stride);
                 let col_k = &left[k * stride + j..k * stride + n];
-                let col_j = &mut right[j..n];
                 for (x, &lk) in col_j.iter_mut().zip(col_k) {
                     *x -= lk * ljk;
                 }
@@ -186,15 +186,31 @@ pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
     cholesky_solve_leading(l, b)
 }
 
+/// How many reciprocal pivots [`cholesky_solve_leading`] keeps on the stack (beyond, it divides).
+const RECIPROCAL_PIVOTS: usize = 64;
+
 /// Solves L·Lᵀ·x = b in place with the leading `b.len()` block of the factor of
 /// [`cholesky_leading_in_place`]. No allocation.
 pub fn cholesky_solve_leading(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = b.len();
     let stride = l.nrows();
     let s = l.as_slice();
+    // The reciprocal pivots first, while nothing waits on them: the substitutions below then
+    // multiply, and their chains of dependent steps carry no division.
+    let mut inv = [0.0; RECIPROCAL_PIVOTS];
+    let inv = &mut inv[..n.min(RECIPROCAL_PIVOTS)];
+    for (j, x) in inv.iter_mut().enumerate() {
+        *x = 1.0 / s[j * stride + j];
+    }
+    let pivot = |j: usize, x: f64| -> f64 {
+        match inv.get(j) {
+            Some(r) => x * r,
+            None => x / s[j * stride + j],
+        }
+    };
     for j in 0..n {
         let col = &s[j * stride + j..j * stride + n];
-        b[j] /= col[0];
+        b[j] = pivot(j, b[j]);
         let bj = b[j];
         if bj != 0.0 {
             for (x, &c) in b[j + 1..n].iter_mut().zip(&col[1..]) {
@@ -208,7 +224,7 @@ pub fn cholesky_solve_leading(l: &DMatrix<f64>, b: &mut [f64]) {
         for (&bi, &c) in b[j + 1..n].iter().zip(&col[1..]) {
             x -= c * bi;
         }
-        b[j] = x / col[0];
+        b[j] = pivot(j, x);
     }
 }
 
