@@ -44,7 +44,21 @@ fn rigid_pendulum_matches_closed_form() {
 #[test]
 fn mass_matrix_is_symmetric_positive_definite_and_inverse_undoes_forward() {
     let mut rng = Lcg(7);
-    for model in [paper(2, true), paper(3, false), mixed_tree()] {
+    // The paper's files with the linear kinematics' stiffening add-on switched on: inverse
+    // dynamics then takes its two-pass path (the add-on sees the bias load only).
+    let mut linear_stiffened = paper_files_modes(2);
+    for b in &mut linear_stiffened.bodies {
+        if let Some(beam) = b.beam.as_mut() {
+            beam.geometric_stiffening = true;
+        }
+    }
+    for model in [
+        paper(2, true),
+        paper(3, false),
+        mixed_tree(),
+        paper_files_modes(2),
+        linear_stiffened,
+    ] {
         let mut data = Data::new(&model);
         let n = model.dof();
         for _ in 0..20 {

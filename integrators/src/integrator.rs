@@ -127,6 +127,9 @@ pub struct Stats {
     pub jacobian_evals: u64,
     /// Mass-matrix evaluations.
     pub mass_evals: u64,
+    /// Residual evaluations `M(q)·a − f(t, q, v)` ([`crate::SystemHandle::residual`]; each
+    /// about the cost of one inverse-dynamics pass, not counted in `f_evals`).
+    pub residual_evals: u64,
     /// LU factorizations (a complex one counts as one).
     pub factorizations: u64,
     /// Linear solves with a factorized matrix.
@@ -145,6 +148,7 @@ impl std::ops::AddAssign for Stats {
         self.f_evals += b.f_evals;
         self.jacobian_evals += b.jacobian_evals;
         self.mass_evals += b.mass_evals;
+        self.residual_evals += b.residual_evals;
         self.factorizations += b.factorizations;
         self.linear_solves += b.linear_solves;
         self.newton_iterations += b.newton_iterations;

@@ -79,6 +79,22 @@ pub trait SecondOrderSystem {
             "solve_mass called on a system without factor_mass".into(),
         ))
     }
+    /// Writes the residual r = M(q)·a − f(t, q, v) of the equations of motion at a trial
+    /// acceleration `a` into `r` and returns `Ok(true)`, or returns `Ok(false)` (the default)
+    /// when the system has no such evaluation. A multibody system gets it by one
+    /// inverse-dynamics pass, without forming or factoring M: implicit methods that iterate on
+    /// accelerations (RADAU5 on a second-order system) then evaluate it instead of
+    /// [`SecondOrderSystem::acceleration`] at their stages.
+    fn residual(
+        &mut self,
+        _t: f64,
+        _q: &DVector<f64>,
+        _v: &DVector<f64>,
+        _a: &DVector<f64>,
+        _r: &mut DVector<f64>,
+    ) -> Result<bool, SystemError> {
+        Ok(false)
+    }
     /// Writes the generalized force f(t, q, v) (everything but the inertia term M·v') into `f`.
     fn force(
         &mut self,
@@ -560,6 +576,27 @@ impl<'a> SystemHandle<'a> {
         self.second()?
             .mass_times(t, q, x, out)
             .map_err(|e| sys_err(t, e))
+    }
+
+    /// The residual M(q)·a − f(t, q, v) at a trial acceleration `a`
+    /// ([`SecondOrderSystem::residual`]): `Ok(false)` when the system has none (nothing is
+    /// written). Counts one residual evaluation when it has.
+    pub fn residual(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        r: &mut DVector<f64>,
+    ) -> Result<bool, IntegratorError> {
+        let done = self
+            .second()?
+            .residual(t, q, v, a, r)
+            .map_err(|e| sys_err(t, e))?;
+        if done {
+            self.stats.residual_evals += 1;
+        }
+        Ok(done)
     }
 
     /// Generalized force f(t, q, v) (counts one f evaluation).

@@ -731,6 +731,7 @@ fn stats_dict<'py>(py: Python<'py>, s: &Stats, ticks: usize) -> PyResult<Bound<'
     d.set_item("newton_iterations", s.newton_iterations)?;
     d.set_item("mass_evals", s.mass_evals)?;
     d.set_item("newton_failures", s.newton_failures)?;
+    d.set_item("residual_evals", s.residual_evals)?;
     d.set_item("ticks", ticks)?;
     Ok(d)
 }

@@ -173,7 +173,7 @@ def pd_loop(sim, law, t_end, rate=1000.0):
 
 
 COUNTERS = ("accepted_steps", "rejected_steps", "f_evals", "jacobian_evals", "factorizations",
-            "newton_iterations", "mass_evals", "newton_failures")
+            "newton_iterations", "mass_evals", "newton_failures", "residual_evals")
 
 
 def test_a_python_loop_over_advance_to_is_one_session_equal_to_track(paper):

@@ -164,19 +164,13 @@ pub fn mass_matrix_by_columns<'a>(
     check_all(model, data, &[("q", q)])?;
     rnea::positions(model, data, q);
     let n = model.dof();
-    let no = Pass {
-        gravity: false,
-        geometric: false,
-    };
-    let zero = std::mem::take(&mut data.zero);
     let mut unit = std::mem::take(&mut data.unit);
     for j in 0..n {
         unit[j] = 1.0;
-        rnea::pass(model, data, &zero, &unit, no);
+        inertia_pass(model, data, &unit);
         unit[j] = 0.0;
         data.mass.set_column(j, &data.pass);
     }
-    data.zero = zero;
     data.unit = unit;
     add_rotor_inertia(model, data);
     Ok(&data.mass)
@@ -196,13 +190,7 @@ pub fn mass_times<'a>(
 ) -> Result<&'a DVector<f64>, DynamicsError> {
     check_all(model, data, &[("q", q), ("x", x)])?;
     rnea::positions(model, data, q);
-    let no = Pass {
-        gravity: false,
-        geometric: false,
-    };
-    let zero = std::mem::take(&mut data.zero);
-    rnea::pass(model, data, &zero, x, no);
-    data.zero = zero;
+    inertia_pass(model, data, x);
     for (c, ir) in rotors(model) {
         data.pass[c] += ir * x[c];
     }
@@ -244,6 +232,23 @@ pub fn bias_forces<'a>(
     rnea::positions(model, data, q);
     compute_bias(model, data, v);
     Ok(&data.bias)
+}
+
+/// The links' part of `M(q)·x` into `data.pass` (rotors not included): the recursive pass at
+/// zero speed, without gravity, with `ẍ = x`, for the positions of the last `rnea::positions`.
+pub(crate) fn inertia_pass(model: &Model, data: &mut Data, x: &DVector<f64>) {
+    let zero = std::mem::take(&mut data.zero);
+    rnea::pass(
+        model,
+        data,
+        &zero,
+        x,
+        Pass {
+            gravity: false,
+            geometric: false,
+        },
+    );
+    data.zero = zero;
 }
 
 fn compute_bias(model: &Model, data: &mut Data, v: &DVector<f64>) {
@@ -447,6 +452,15 @@ pub fn forward_dynamics_prescribed<'a>(
 /// at state (q, v), into `data.tau`. Entries on actuated coordinates are the torques to apply;
 /// entries on unactuated ones (link-side angles of flexible joints, modes) are the residual
 /// forces the given `a` would need there (zero for an `a` from [`forward_dynamics`]).
+///
+/// Cost: one recursive pass with `v` and `a` together (the Newton–Euler recursion is `M·a + c`
+/// in one sweep), about half a [`forward_dynamics`] call; two passes when a link uses the
+/// first-order stiffening add-on of `kinematics: linear` (that term is defined by the velocity
+/// and gravity load alone, so it takes the bias pass of its own). `data.bias` is not written.
+/// No heap allocation.
+///
+/// # Errors
+/// As [`generalized_forces`], with `a` in place of `tau`.
 pub fn inverse_dynamics<'a>(
     model: &Model,
     data: &'a mut Data,
@@ -456,21 +470,24 @@ pub fn inverse_dynamics<'a>(
 ) -> Result<&'a DVector<f64>, DynamicsError> {
     check_all(model, data, &[("q", q), ("v", v), ("a", a)])?;
     rnea::positions(model, data, q);
-    compute_bias(model, data, v);
-    let zero = std::mem::take(&mut data.zero);
-    rnea::pass(
-        model,
-        data,
-        &zero,
-        a,
-        Pass {
-            gravity: false,
-            geometric: false,
-        },
-    );
-    data.zero = zero;
-    data.tau.copy_from(&data.pass);
-    data.tau += &data.bias;
+    if has_linear_stiffening(model) {
+        compute_bias(model, data, v);
+        inertia_pass(model, data, a);
+        data.tau.copy_from(&data.pass);
+        data.tau += &data.bias;
+    } else {
+        rnea::pass(
+            model,
+            data,
+            v,
+            a,
+            Pass {
+                gravity: true,
+                geometric: false,
+            },
+        );
+        data.tau.copy_from(&data.pass);
+    }
     for (c, ir) in rotors(model) {
         data.tau[c] += ir * a[c];
     }
@@ -478,4 +495,13 @@ pub fn inverse_dynamics<'a>(
     add_elastic(model, q, v, &mut tau);
     data.tau = tau;
     Ok(&data.tau)
+}
+
+/// Whether a flexible link of `model` takes the first-order geometric-stiffness add-on of
+/// `kinematics: linear` in its bias pass.
+fn has_linear_stiffening(model: &Model) -> bool {
+    model.bodies.iter().any(|b| {
+        b.modes.as_ref().is_some_and(|m| !m.is_second_order())
+            && b.beam.as_ref().is_some_and(|bm| bm.geometric_stiffening)
+    })
 }

@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use super::data::Data;
 use super::dynamics::DynamicsError;
-use super::rnea::{self, Pass};
+use super::rnea;
 use crate::model::Model;
 
 /// Mechanical energy of a state \[J\]. Potential energies are zero at zero deformation and, for
@@ -41,18 +41,7 @@ pub fn energy(
 ) -> Result<Energy, DynamicsError> {
     super::dynamics::check_all(model, data, &[("q", q), ("v", v)])?;
     rnea::positions(model, data, q);
-    let zero = std::mem::take(&mut data.zero);
-    rnea::pass(
-        model,
-        data,
-        &zero,
-        v,
-        Pass {
-            gravity: false,
-            geometric: false,
-        },
-    );
-    data.zero = zero;
+    super::dynamics::inertia_pass(model, data, v);
     let mut kinetic = 0.5 * data.pass.dot(v);
     let mut gravity = 0.0;
     let mut bending = 0.0;

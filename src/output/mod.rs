@@ -47,7 +47,8 @@
 //!   `overrides` (command-line or sweep overrides, name → value; omitted when empty).
 //! - `model` — `name`, `dof`, `bodies`, `joints`, `flexible_joints`, `flexible_links`, `modes`.
 //! - `integrator` — `accepted_steps`, `rejected_steps`, `f_evals`, `jacobian_evals`,
-//!   `factorizations`, `newton_iterations`, `mass_evals`, `newton_failures` (counts).
+//!   `factorizations`, `newton_iterations`, `mass_evals`, `newton_failures`, `residual_evals`
+//!   (counts).
 //! - `wall_time` \[s\] (the only field that differs between two identical runs), `final_time` \[s\]
 //!   (simulated time reached).
 //! - `stop` — the same [`crate::sim::StopReason`] for every command: `{ "kind": "completed" }`,

@@ -210,7 +210,8 @@ pub struct IntegratorStats {
     pub accepted_steps: u64,
     /// Rejected steps (error test or Newton failure).
     pub rejected_steps: u64,
-    /// Right-hand-side (forward dynamics) evaluations.
+    /// Right-hand-side (forward dynamics) evaluations (RADAU5 on a robot evaluates most of its
+    /// stages as residuals instead: `residual_evals`).
     pub f_evals: u64,
     /// Jacobian evaluations.
     pub jacobian_evals: u64,
@@ -226,6 +227,10 @@ pub struct IntegratorStats {
     /// smaller; absent from summaries written before it was recorded).
     #[serde(default)]
     pub newton_failures: u64,
+    /// Residual evaluations `M·a − f` by inverse dynamics (RADAU5's stages on a robot; absent
+    /// from summaries written before it was recorded).
+    #[serde(default)]
+    pub residual_evals: u64,
 }
 
 impl From<&flexkane_integrators::Stats> for IntegratorStats {
@@ -239,6 +244,7 @@ impl From<&flexkane_integrators::Stats> for IntegratorStats {
             newton_iterations: s.newton_iterations,
             mass_evals: s.mass_evals,
             newton_failures: s.newton_failures,
+            residual_evals: s.residual_evals,
         }
     }
 }

@@ -432,6 +432,45 @@ impl SecondOrderSystem for RobotSystem<'_> {
         self.finite("generalized force", f)
     }
 
+    /// By one inverse-dynamics pass (`kane::inverse_dynamics`, no M formed or factored):
+    /// `τ_id(q, v, â) − τ(t, q, v)`, where `â` is `a` with each held coordinate's own
+    /// acceleration (zero when locked) in its entry; a held coordinate's row is `a_c − â_c`, as
+    /// in the identity rows of [`SecondOrderSystem::mass_matrix`].
+    fn residual(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+        r: &mut DVector<f64>,
+    ) -> Result<bool, SystemError> {
+        self.finite("position", q)?;
+        self.finite("speed", v)?;
+        self.finite("acceleration", a)?;
+        lock(&self.input).torques(t, q, v, &mut self.tau);
+        let accel = if self.held.is_empty() {
+            a
+        } else {
+            self.update_held(t);
+            self.masked.copy_from(a);
+            for &(c, ac) in &self.held_accel {
+                self.masked[c] = ac;
+            }
+            &self.masked
+        };
+        let id = kane::inverse_dynamics(&self.model, &mut self.data, q, v, accel)
+            .map_err(system_error)?;
+        r.copy_from(id);
+        *r -= &self.tau;
+        if !self.held.is_empty() {
+            for &(c, ac) in &self.held_accel {
+                r[c] = a[c] - ac;
+            }
+        }
+        self.finite("residual", r)?;
+        Ok(true)
+    }
+
     fn tangent_stiffness(
         &mut self,
         _t: f64,

@@ -17,6 +17,22 @@
 //! Jacobian. The factorizations are done in place in buffers allocated at `init`
 //! ([`DenseLu`]).
 //!
+//! **Residual form.** When the second-order system provides [`SystemHandle::residual`]
+//! (M(q)·a − f(t, q, v) at a trial a; a robot gets it by one inverse-dynamics pass), the stages
+//! are evaluated as residuals instead of accelerations: the iterate implies the stage
+//! accelerations a_s = (A⁻¹z^v/h)_s = (T·Λ·w^v/h)_s, and ρ_s = M(q_s)·a_s − f(t_s, q_s, v_s)
+//! = −M(q_s)·(M(q_s)⁻¹f_s − a_s), so −T⁻¹ρ stands in for the M·r₂ of the reduced solve above
+//! with M(q_s) in place of the matrices' M. No M is formed or factored per stage (an
+//! inverse-dynamics pass costs about half a forward-dynamics one), and f at the new point is
+//! taken from the converged last stage (c₃ = 1) instead of one more evaluation. The price is
+//! in the contraction: the forward form applies M(q_s)⁻¹ exactly and is only off by
+//! (M⁻¹ − M_s⁻¹)·K/c² on the stiff coordinates, the residual form is off by M_s − M on every
+//! coordinate, so it converges only while M changes little over a step. The matrices therefore
+//! take M at each step's predicted middle stage (one M per attempt, the factorizations are
+//! redone per step size anyway), and a step whose residual iteration contracts slower than
+//! θ = 0.3 or fails restarts with forward-dynamics stages, which the next 1, 2, 4, … 64 steps
+//! keep (reset by a step whose residual iteration contracts well).
+//!
 //! As in RADAU5 the user tolerances are transformed: rtol' = 0.1·rtol^(2/3),
 //! atol' = rtol'·atol/rtol. One "factorization" counts the pair (real + complex) as RADAU5's NDEC.
 
@@ -225,13 +241,23 @@ impl Linear {
 
     /// (γ̂/h·I − J)·x = v, in place.
     fn solve_real(&mut self, v: &mut DVector<f64>) {
+        self.solve_real_as(v, false);
+    }
+
+    /// [`Linear::solve_real`]; in the reduced form with `premultiplied`, the second half of `v`
+    /// holds M·r₂ already (the residual form of the stage equations, module docs).
+    fn solve_real_as(&mut self, v: &mut DVector<f64>, premultiplied: bool) {
         let fac1 = self.shift.0;
         match self.reduced {
             None => self.real.solve_in_place(v.as_mut_slice()),
             Some(m) => {
                 let (r1, r2) = v.as_mut_slice().split_at_mut(m);
                 let (mr2, kr1) = self.work.as_mut_slice()[..2 * m].split_at_mut(m);
-                mat_vec(&self.mass, r2, mr2);
+                if premultiplied {
+                    mr2.copy_from_slice(r2);
+                } else {
+                    mat_vec(&self.mass, r2, mr2);
+                }
                 mat_vec(&self.stiff, r1, kr1);
                 for i in 0..m {
                     r2[i] = mr2[i] - kr1[i] / fac1;
@@ -244,8 +270,9 @@ impl Linear {
         }
     }
 
-    /// ((α̂ + iβ̂)/h·I − J)·(x + iy) = re + i·im, in place.
-    fn solve_complex(&mut self, re: &mut DVector<f64>, im: &mut DVector<f64>) {
+    /// ((α̂ + iβ̂)/h·I − J)·(x + iy) = re + i·im, in place; `premultiplied` as in
+    /// [`Linear::solve_real_as`].
+    fn solve_complex(&mut self, re: &mut DVector<f64>, im: &mut DVector<f64>, premultiplied: bool) {
         let c = self.shift.1;
         match self.reduced {
             None => {
@@ -263,8 +290,13 @@ impl Linear {
                 let (mr, rest) = self.work.as_mut_slice().split_at_mut(m);
                 let (mi, rest) = rest.split_at_mut(m);
                 let (kr, ki) = rest.split_at_mut(m);
-                mat_vec(&self.mass, &re.as_slice()[m..], mr);
-                mat_vec(&self.mass, &im.as_slice()[m..], mi);
+                if premultiplied {
+                    mr.copy_from_slice(&re.as_slice()[m..]);
+                    mi.copy_from_slice(&im.as_slice()[m..]);
+                } else {
+                    mat_vec(&self.mass, &re.as_slice()[m..], mr);
+                    mat_vec(&self.mass, &im.as_slice()[m..], mi);
+                }
                 mat_vec(&self.stiff, &re.as_slice()[..m], kr);
                 mat_vec(&self.stiff, &im.as_slice()[..m], ki);
                 for i in 0..m {
@@ -303,6 +335,24 @@ fn mat_vec(a: &DMatrix<f64>, x: &[f64], out: &mut [f64]) {
     }
 }
 
+/// The Newton contraction rate above which a step in the residual form switches to
+/// forward-dynamics stages ([`Radau5::leave_residual_form`]).
+const RESIDUAL_THETA_MAX: f64 = 0.3;
+
+/// Row `i` of the stage-`s` derivative that the transformed stage increments `w` imply:
+/// (A⁻¹z/h)_s = (T·Λ·w/h)_s with `(fac1, alphn, betan) = (γ̂, α̂, β̂)/h` (Λ as in the module
+/// docs). On a speed row of a second-order system this is the stage acceleration.
+fn stage_acceleration(
+    w: &[DVector<f64>; 3],
+    (fac1, alphn, betan): (f64, f64, f64),
+    s: usize,
+    i: usize,
+) -> f64 {
+    let (w1, w2, w3) = (w[0][i], w[1][i], w[2][i]);
+    let (l1, l2, l3) = (fac1 * w1, alphn * w2 - betan * w3, betan * w2 + alphn * w3);
+    T[s][0] * l1 + T[s][1] * l2 + T[s][2] * l3
+}
+
 /// How the simplified Newton iteration of a step ended.
 enum Newton {
     /// Converged after this many iterations.
@@ -334,6 +384,18 @@ pub struct Radau5 {
     tmp: DVector<f64>,
     ftmp: DVector<f64>,
     lin: Linear,
+    /// Whether the system can be evaluated as residuals M·a − f (a second-order system that
+    /// provides [`SystemHandle::residual`]; false once it answered that it has none).
+    residual_supported: bool,
+    /// Whether the current step evaluates its stages as residuals (module docs).
+    use_residual: bool,
+    /// Steps still to take with forward-dynamics stages after the residual form converged
+    /// slowly, and the length of the next such pause (doubled each time, reset by a step
+    /// whose residual iteration contracts well).
+    forward_steps_left: u32,
+    forward_pause: u32,
+    /// Stage position, speed, acceleration and residual of the residual form (length m).
+    stage: [DVector<f64>; 4],
     lu_valid: bool,
     lu_h: f64,
     jac_valid: bool,
@@ -374,6 +436,11 @@ impl Radau5 {
             tmp: e(),
             ftmp: e(),
             lin: Linear::new(0, None),
+            residual_supported: false,
+            use_residual: false,
+            forward_steps_left: 0,
+            forward_pause: 1,
+            stage: [e(), e(), e(), e()],
             lu_valid: false,
             lu_h: 0.0,
             jac_valid: false,
@@ -446,12 +513,25 @@ impl Radau5 {
                 Some(m) => {
                     lin.q.copy_from(&self.y.rows(0, m));
                     lin.v.copy_from(&self.y.rows(m, m));
-                    sys.mass_matrix(self.t, &lin.q, &mut lin.mass)?;
+                    if !self.use_residual {
+                        sys.mass_matrix(self.t, &lin.q, &mut lin.mass)?;
+                    }
                     sys.tangents(self.t, &lin.q, &lin.v, &mut lin.stiff, &mut lin.damp)?;
                 }
             }
             self.jac_valid = true;
             self.caljac = true;
+            self.lu_valid = false;
+        }
+        if self.use_residual {
+            // M at the predicted middle stage (c₂ ≈ 0.64) of this step, every step: the residual
+            // form's contraction is set by how far M(q_s) is from the M of the matrices.
+            let m = self.n / 2;
+            let q = &mut self.stage[0];
+            for i in 0..m {
+                q[i] = self.y[i] + self.z[1][i];
+            }
+            sys.mass_matrix(self.t + self.k.c2 * h, q, &mut self.lin.mass)?;
             self.lu_valid = false;
         }
         if !self.lu_valid || self.lu_h != h {
@@ -500,18 +580,34 @@ impl Radau5 {
         let shifts = (self.k.u1 / h, self.k.alph / h, self.k.beta / h);
         loop {
             if newt >= nit {
+                if self.leave_residual_form(h) {
+                    (newt, dynold, thqold) = (0, 0.0, 0.0);
+                    continue;
+                }
                 return Ok(Newton::Rejected(self.reject_newton(sys, 0.5 * h)));
             }
-            if !self.evaluate_stages(sys, h)? {
-                return Ok(Newton::Rejected(self.reject_newton(sys, 0.5 * h)));
-            }
-            let dyno = self.newton_increment(sys, shifts);
+            let finite = self.evaluate_stages(sys, h)?;
+            let dyno = if finite {
+                self.newton_increment(sys, shifts)
+            } else {
+                f64::NAN
+            };
             newt += 1;
-            if !dyno.is_finite() {
-                return Ok(Newton::Rejected(self.reject_newton(sys, 0.5 * h)));
+            let outcome = if !dyno.is_finite() {
+                Some(0.5)
+            } else {
+                self.contraction_check(newt, dyno, dynold, &mut thqold)
+            };
+            let slow = self.use_residual && newt > 1 && self.theta > RESIDUAL_THETA_MAX;
+            if (outcome.is_some() || slow) && self.leave_residual_form(h) {
+                (newt, dynold, thqold) = (0, 0.0, 0.0);
+                continue;
             }
-            if let Some(fac) = self.contraction_check(newt, dyno, dynold, &mut thqold) {
+            if let Some(fac) = outcome {
                 return Ok(Newton::Rejected(self.reject_newton(sys, fac * h)));
+            }
+            if self.use_residual && newt > 1 {
+                self.forward_pause = 1;
             }
             dynold = dyno.max(f64::EPSILON);
             self.apply_increment();
@@ -521,6 +617,25 @@ impl Radau5 {
         }
     }
 
+    /// When the current step iterates in the residual form: switch it to forward-dynamics
+    /// stages from its starting values again, pause the residual form for the next
+    /// `forward_pause` steps (doubling the pause, up to 64) and return true. The residual form's
+    /// simplified Newton iteration contracts by about the change of M over the step relative to
+    /// M on the slow (rigid-body) coordinates, where the forward form applies M(q_s)⁻¹ exactly:
+    /// when the configuration sweeps the inertia fast, the forward form converges and the
+    /// residual form does not (module docs).
+    fn leave_residual_form(&mut self, h: f64) -> bool {
+        if !self.use_residual {
+            return false;
+        }
+        self.use_residual = false;
+        self.forward_steps_left = self.forward_pause;
+        self.forward_pause = (2 * self.forward_pause).min(64);
+        self.theta = self.s.thet.abs();
+        self.starting_values(h);
+        true
+    }
+
     /// f at the three stages `y + z_s`, times `t + c_s·h`, into `fz`; false when a value is not
     /// finite.
     fn evaluate_stages(
@@ -528,6 +643,13 @@ impl Radau5 {
         sys: &mut SystemHandle<'_>,
         h: f64,
     ) -> Result<bool, IntegratorError> {
+        if self.use_residual {
+            if let Some(finite) = self.evaluate_residuals(sys, h)? {
+                return Ok(finite);
+            }
+            self.use_residual = false;
+            self.residual_supported = false;
+        }
         let cs = [self.k.c1, self.k.c2, 1.0];
         for s in 0..3 {
             for i in 0..self.n {
@@ -536,6 +658,50 @@ impl Radau5 {
             sys.rhs(self.t + cs[s] * h, &self.ys, &mut self.fz[s])?;
         }
         Ok(!self.fz.iter().any(|f| f.iter().any(|x| !x.is_finite())))
+    }
+
+    /// Component `i` (a speed row, m ≤ i < n) of the acceleration at stage `s` that the
+    /// current iterate `w` implies, for a step of size `h`.
+    fn stage_acceleration(&self, s: usize, h: f64, i: usize) -> f64 {
+        let m = self.n / 2;
+        stage_acceleration(
+            &self.w,
+            (self.k.u1 / h, self.k.alph / h, self.k.beta / h),
+            s,
+            m + i,
+        )
+    }
+
+    /// The residual form of [`Radau5::evaluate_stages`] for a second-order system: at each
+    /// stage, position q₀ + z_s^q, speed v₀ + z_s^v and the stage acceleration the iterate
+    /// implies, a_s = (A⁻¹z^v/h)_s = (T·Λ·w^v/h)_s; `fz[s]` gets the speed (the q rows of f) and
+    /// the residual M(q_s)·a_s − f(t_s, q_s, v_s) (the v rows). `None` when the system has no
+    /// residual (nothing evaluated), else whether every value is finite.
+    fn evaluate_residuals(
+        &mut self,
+        sys: &mut SystemHandle<'_>,
+        h: f64,
+    ) -> Result<Option<bool>, IntegratorError> {
+        let m = self.n / 2;
+        let cs = [self.k.c1, self.k.c2, 1.0];
+        let shifts = (self.k.u1 / h, self.k.alph / h, self.k.beta / h);
+        let [q, v, a, res] = &mut self.stage;
+        for s in 0..3 {
+            for i in 0..m {
+                q[i] = self.y[i] + self.z[s][i];
+                v[i] = self.y[m + i] + self.z[s][m + i];
+                a[i] = stage_acceleration(&self.w, shifts, s, m + i);
+            }
+            if !sys.residual(self.t + cs[s] * h, q, v, a, res)? {
+                return Ok(None);
+            }
+            let f = &mut self.fz[s];
+            f.rows_mut(0, m).copy_from(v);
+            f.rows_mut(m, m).copy_from(res);
+        }
+        Ok(Some(
+            !self.fz.iter().any(|f| f.iter().any(|x| !x.is_finite())),
+        ))
     }
 
     /// One Newton increment of the transformed stages into `r`: the residual
@@ -547,20 +713,30 @@ impl Radau5 {
         (fac1, alphn, betan): (f64, f64, f64),
     ) -> f64 {
         let n = self.n;
+        // In the residual form the v rows hold M·(a(y_s) − a_s) ≈ −ρ_s already: their
+        // transformed right-hand side is −T⁻¹ρ (module docs).
+        let first_residual_row = if self.use_residual { n / 2 } else { n };
         for i in 0..n {
             let (f1, f2, f3) = (self.fz[0][i], self.fz[1][i], self.fz[2][i]);
             let a1 = TI[0][0] * f1 + TI[0][1] * f2 + TI[0][2] * f3;
             let a2 = TI[1][0] * f1 + TI[1][1] * f2 + TI[1][2] * f3;
             let a3 = TI[2][0] * f1 + TI[2][1] * f2 + TI[2][2] * f3;
+            if i >= first_residual_row {
+                self.r[0][i] = -a1;
+                self.r[1][i] = -a2;
+                self.r[2][i] = -a3;
+                continue;
+            }
             let (w1, w2, w3) = (self.w[0][i], self.w[1][i], self.w[2][i]);
             self.r[0][i] = a1 - fac1 * w1;
             self.r[1][i] = a2 - alphn * w2 + betan * w3;
             self.r[2][i] = a3 - betan * w2 - alphn * w3;
         }
         sys.stats.linear_solves += 2;
-        self.lin.solve_real(&mut self.r[0]);
+        let premultiplied = self.use_residual;
+        self.lin.solve_real_as(&mut self.r[0], premultiplied);
         let [_, r1, r2] = &mut self.r;
-        self.lin.solve_complex(r1, r2);
+        self.lin.solve_complex(r1, r2, premultiplied);
         sys.stats.newton_iterations += 1;
         let mut s = 0.0;
         for r in &self.r {
@@ -695,12 +871,24 @@ impl Radau5 {
         }
         self.hacc = h;
         self.erracc = err.max(1e-2);
+        if !self.use_residual {
+            self.forward_steps_left = self.forward_steps_left.saturating_sub(1);
+        }
         self.first = false;
         self.advance_collocation();
         self.t_prev = self.t;
         self.t = step.t_end;
         self.h_old = h;
-        if crate::integrator::first_non_finite(&self.y).is_none() {
+        if self.use_residual {
+            // f at the new point from the converged collocation: the speed, and the last
+            // stage's acceleration (c₃ = 1; M·a = f there to the Newton tolerance), instead of
+            // one more forward-dynamics evaluation.
+            let m = self.n / 2;
+            for i in 0..m {
+                self.f0[i] = self.y[m + i];
+                self.f0[m + i] = self.stage_acceleration(2, h, i);
+            }
+        } else if crate::integrator::first_non_finite(&self.y).is_none() {
             sys.rhs(self.t, &self.y, &mut self.f0)?;
         }
         if self.reject {
@@ -778,6 +966,11 @@ impl Integrator for Radau5 {
         self.jac_valid = false;
         let reduced = sys.second_order_dim().filter(|&m| 2 * m == n);
         self.lin = Linear::new(n, reduced);
+        self.residual_supported = reduced.is_some();
+        self.forward_steps_left = 0;
+        self.forward_pause = 1;
+        let m = reduced.unwrap_or(0);
+        self.stage = std::array::from_fn(|_| DVector::zeros(m));
         self.lu_valid = false;
         self.faccon = 1.0;
         self.reset(sys, t0, y0)
@@ -820,6 +1013,8 @@ impl Integrator for Radau5 {
     ) -> Result<StepOutcome, IntegratorError> {
         let h = step.h;
         self.update_scale();
+        self.use_residual = self.residual_supported && self.forward_steps_left == 0;
+        self.starting_values(h);
         if !self.prepare_linear_systems(sys, h)? {
             self.reject = true;
             return Ok(StepOutcome::rejected(
@@ -828,7 +1023,6 @@ impl Integrator for Radau5 {
                 Some(0.5 * h),
             ));
         }
-        self.starting_values(h);
         let newt = match self.newton(sys, h)? {
             Newton::Converged { iterations } => iterations,
             Newton::Rejected(outcome) => return Ok(outcome),
