@@ -5,7 +5,9 @@
 //! N = 2 … 48. Figures are recorded in the README. Group `forward_dynamics_aba`: the composite
 //! path against the articulated-body algorithm on the chains (N = 2 … 96) and the paper robot,
 //! with the right-hand side alone (`rhs_only`: positions, bias pass, elastic forces) for scale,
-//! and the paper robot from its files with 64 modes per direction (262 coordinates).
+//! and the paper robot from its files with 64 modes per direction (262 coordinates). Inverse
+//! dynamics (`inverse_dynamics/*`) on the paper robot: what radau5's residual form evaluates
+//! per stage.
 #[path = "../tests/common/mod.rs"]
 mod common;
 
@@ -61,6 +63,22 @@ fn bench(c: &mut Criterion) {
                 .unwrap();
             })
         });
+        if name == "paper_defaults" {
+            // What radau5's residual form evaluates per stage on this model (the accelerations
+            // given, no M formed or factored): compare with forward_dynamics/paper_defaults.
+            c.bench_function("inverse_dynamics/paper_defaults", |b| {
+                b.iter(|| {
+                    kane::inverse_dynamics(
+                        &model,
+                        &mut data,
+                        black_box(&q),
+                        black_box(&v),
+                        black_box(&tau),
+                    )
+                    .unwrap();
+                })
+            });
+        }
     }
     let model = common::paper(2, false);
     let mut data = Data::new(&model);

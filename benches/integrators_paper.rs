@@ -52,8 +52,8 @@ fn config(method: Method, step: Option<f64>) -> IntegratorConfig {
 
 fn bench(c: &mut Criterion) {
     let (model, q0, v0) = setup();
-    eprintln!("| method | step | t reached [s] | steps (rejected) | f evals | Jacobians | LU | energy drift |");
-    eprintln!("|---|---|---|---|---|---|---|---|");
+    eprintln!("| method | step | t reached [s] | steps (rejected) | f evals | residuals | Jacobians | LU | energy drift |");
+    eprintln!("|---|---|---|---|---|---|---|---|---|");
     for &(method, step) in METHODS {
         let cfg = config(method, step);
         let mut sim =
@@ -70,13 +70,14 @@ fn bench(c: &mut Criterion) {
         });
         let e0 = e0.unwrap_or(1.0);
         eprintln!(
-            "| {} | {} | {} | {} ({}) | {} | {} | {} | {:.1e} |",
+            "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {:.1e} |",
             method.name(),
             step.map_or("adaptive".to_string(), |h| format!("{h:e} s")),
             r.t,
             r.stats.accepted_steps,
             r.stats.rejected_steps,
             r.stats.f_evals,
+            r.stats.residual_evals,
             r.stats.jacobian_evals,
             r.stats.factorizations,
             e_dev / e0.abs()

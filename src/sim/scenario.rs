@@ -83,8 +83,8 @@ fn default_duration() -> f64 {
 
 /// The default integrator of a scenario: Radau IIA order 5 (stiff, adaptive, dense output) at
 /// engineering tolerances, rtol 1e-3 and `atol: {scaled: 1e-3}`: each modal coordinate resolved
-/// to 1e-3 of its link's characteristic deflection ([`Model::state_scale`]), and Newton stopped
-/// at [`DEFAULT_NEWTON_TOL`] of the error tolerance (README, "Integrators").
+/// to 1e-3 of its link's characteristic deflection ([`Model::state_scale`]; README,
+/// "Integrators").
 ///
 /// [`Model::state_scale`]: crate::Model::state_scale
 pub fn default_integrator() -> IntegratorConfig {
@@ -93,15 +93,8 @@ pub fn default_integrator() -> IntegratorConfig {
     config.common.atol = Tolerance::Scaled(ScaledTolerance {
         scaled: DEFAULT_ATOL_SCALED,
     });
-    config.common.newton_tol = Some(DEFAULT_NEWTON_TOL);
     config
 }
-
-/// The default Newton tolerance of a scenario \[-\]: the scaled norm of the last Newton
-/// correction, relative to the error tolerance, below which the iteration stops. 0.1 is SUNDIALS
-/// CVODE's default nonlinear convergence coefficient; RADAU5's own default, min(0.03, √rtol'),
-/// is kept by an `integrator` block that does not set it.
-pub const DEFAULT_NEWTON_TOL: f64 = 0.1;
 
 /// The default relative tolerance of a scenario \[-\].
 pub const DEFAULT_RTOL: f64 = 1e-3;

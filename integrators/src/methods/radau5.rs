@@ -30,8 +30,8 @@
 //! coordinate, so it converges only while M changes little over a step. The matrices therefore
 //! take M at each step's predicted middle stage (one M per attempt, the factorizations are
 //! redone per step size anyway), and a step whose residual iteration contracts slower than
-//! θ = 0.3 or fails goes on from its last iterate with forward-dynamics stages, which the next
-//! 1, 2, 4, … 64 steps keep (reset by a step whose residual iteration contracts well).
+//! θ = 0.3 or fails restarts with forward-dynamics stages, which the next 1, 2, 4, … 64 steps
+//! keep (reset by a step whose residual iteration contracts well).
 //!
 //! As in RADAU5 the user tolerances are transformed: rtol' = 0.1·rtol^(2/3),
 //! atol' = rtol'·atol/rtol. One "factorization" counts the pair (real + complex) as RADAU5's NDEC.
@@ -580,7 +580,7 @@ impl Radau5 {
         let shifts = (self.k.u1 / h, self.k.alph / h, self.k.beta / h);
         loop {
             if newt >= nit {
-                if self.leave_residual_form(h, false) {
+                if self.leave_residual_form(h) {
                     (newt, dynold, thqold) = (0, 0.0, 0.0);
                     continue;
                 }
@@ -599,7 +599,7 @@ impl Radau5 {
                 self.contraction_check(newt, dyno, dynold, &mut thqold)
             };
             let slow = self.use_residual && newt > 1 && self.theta > RESIDUAL_THETA_MAX;
-            if (outcome.is_some() || slow) && self.leave_residual_form(h, !finite) {
+            if (outcome.is_some() || slow) && self.leave_residual_form(h) {
                 (newt, dynold, thqold) = (0, 0.0, 0.0);
                 continue;
             }
@@ -618,14 +618,13 @@ impl Radau5 {
     }
 
     /// When the current step iterates in the residual form: switch it to forward-dynamics
-    /// stages, from the last iterate (whose increment is not applied) or, with `restart` (its
-    /// stages were not finite), from the starting values again; pause the residual form for the
-    /// next `forward_pause` steps (doubling the pause, up to 64) and return true. The residual
-    /// form's simplified Newton iteration contracts by about the change of M over the step
-    /// relative to M on the slow (rigid-body) coordinates, where the forward form applies
-    /// M(q_s)⁻¹ exactly: when the configuration sweeps the inertia fast, the forward form
-    /// converges and the residual form does not (module docs).
-    fn leave_residual_form(&mut self, h: f64, restart: bool) -> bool {
+    /// stages from its starting values again, pause the residual form for the next
+    /// `forward_pause` steps (doubling the pause, up to 64) and return true. The residual form's
+    /// simplified Newton iteration contracts by about the change of M over the step relative to
+    /// M on the slow (rigid-body) coordinates, where the forward form applies M(q_s)⁻¹ exactly:
+    /// when the configuration sweeps the inertia fast, the forward form converges and the
+    /// residual form does not (module docs).
+    fn leave_residual_form(&mut self, h: f64) -> bool {
         if !self.use_residual {
             return false;
         }
@@ -633,9 +632,7 @@ impl Radau5 {
         self.forward_steps_left = self.forward_pause;
         self.forward_pause = (2 * self.forward_pause).min(64);
         self.theta = self.s.thet.abs();
-        if restart {
-            self.starting_values(h);
-        }
+        self.starting_values(h);
         true
     }
 
