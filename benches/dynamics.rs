@@ -17,6 +17,23 @@ use flexkane::model::*;
 use nalgebra::DVector;
 use std::hint::black_box;
 
+/// `kane::inverse_dynamics` at (q, v) with accelerations `a`, as benchmark `id`.
+fn bench_inverse(
+    c: &mut Criterion,
+    id: &str,
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    a: &DVector<f64>,
+) {
+    c.bench_function(id, |b| {
+        b.iter(|| {
+            kane::inverse_dynamics(model, data, black_box(q), black_box(v), black_box(a)).unwrap();
+        })
+    });
+}
+
 fn state(model: &Model) -> (DVector<f64>, DVector<f64>, DVector<f64>) {
     let n = model.dof();
     let q = DVector::from_fn(n, |i, _| 0.01 * ((i * 37 % 11) as f64 - 5.0));
@@ -66,18 +83,15 @@ fn bench(c: &mut Criterion) {
         if name == "paper_defaults" {
             // What radau5's residual form evaluates per stage on this model (the accelerations
             // given, no M formed or factored): compare with forward_dynamics/paper_defaults.
-            c.bench_function("inverse_dynamics/paper_defaults", |b| {
-                b.iter(|| {
-                    kane::inverse_dynamics(
-                        &model,
-                        &mut data,
-                        black_box(&q),
-                        black_box(&v),
-                        black_box(&tau),
-                    )
-                    .unwrap();
-                })
-            });
+            bench_inverse(
+                c,
+                "inverse_dynamics/paper_defaults",
+                &model,
+                &mut data,
+                &q,
+                &v,
+                &tau,
+            );
         }
     }
     let model = common::paper(2, false);
@@ -95,18 +109,7 @@ fn bench(c: &mut Criterion) {
             .unwrap();
         })
     });
-    c.bench_function("inverse_dynamics/paper", |b| {
-        b.iter(|| {
-            kane::inverse_dynamics(
-                &model,
-                &mut data,
-                black_box(&q),
-                black_box(&v),
-                black_box(&tau),
-            )
-            .unwrap();
-        })
-    });
+    bench_inverse(c, "inverse_dynamics/paper", &model, &mut data, &q, &v, &tau);
     let mut group = c.benchmark_group("forward_dynamics/chain");
     for n in [2, 6, 12, 24, 48] {
         let model = common::flexible_chain(n);

@@ -21,11 +21,54 @@
 mod common;
 
 use flexkane::integrators::{
-    Driver, IntegratorConfig, Method, RunOptions, SecondOrderAdapter, SecondOrderSystem,
-    SystemError, SystemHandle, Tolerance,
+    Driver, IntegratorConfig, Method, RunOptions, RunSummary, SecondOrderAdapter,
+    SecondOrderSystem, SystemError, SystemHandle, Tolerance,
 };
+use flexkane::model::Model;
 use flexkane::sim::{Hold, RobotSystem};
 use nalgebra::{DMatrix, DVector};
+
+/// How radau5 sees the robot.
+#[derive(Clone, Copy)]
+enum Form {
+    /// The second-order handle on the robot (stages as residuals).
+    Residual,
+    /// The second-order handle on the robot behind [`NoResidual`] (forward stages from M, K, C).
+    Forward,
+    /// The first-order view (`SecondOrderAdapter`, the full systems from J).
+    FirstOrder,
+}
+
+/// radau5 with `cfg` on the robot `model` (held as `hold` says) from `y0` to `t_end`.
+fn run(
+    model: &Model,
+    hold: fn(&mut RobotSystem),
+    cfg: &IntegratorConfig,
+    y0: &DVector<f64>,
+    t_end: f64,
+    form: Form,
+) -> RunSummary {
+    let mut sys = RobotSystem::new(model);
+    hold(&mut sys);
+    let mut adapter;
+    let mut hidden;
+    let mut handle = match form {
+        Form::Residual => SystemHandle::second_order(&mut sys),
+        Form::Forward => {
+            hidden = NoResidual(&mut sys);
+            SystemHandle::second_order(&mut hidden)
+        }
+        Form::FirstOrder => {
+            adapter = SecondOrderAdapter::new(&mut sys);
+            SystemHandle::first_order(&mut adapter)
+        }
+    };
+    Driver::from_config(cfg)
+        .unwrap()
+        .solve(&mut handle, 0.0, y0, t_end, &mut RunOptions::default())
+        .unwrap()
+        .summary
+}
 
 /// The robot without its residual (every other method passed through).
 struct NoResidual<'a, 'm>(&'a mut RobotSystem<'m>);
@@ -97,33 +140,20 @@ fn radau5_from_mass_and_tangents_matches_the_first_order_view() {
         }
     }
     y0[model.coordinates.index("joint2").unwrap()] = 0.3;
-    let motor = model.bodies.iter().find_map(|b| b.motor_coord).unwrap();
     let mut cfg = IntegratorConfig::new(Method::Radau5);
     cfg.common.rtol = 1e-8;
     cfg.common.atol = Tolerance::Scalar(1e-10);
-    let run = |form: usize| {
-        let mut sys = RobotSystem::new(&model);
-        sys.hold(motor, Hold::Locked);
-        let mut adapter;
-        let mut hidden;
-        let mut handle = match form {
-            0 => SystemHandle::second_order(&mut sys),
-            1 => {
-                hidden = NoResidual(&mut sys);
-                SystemHandle::second_order(&mut hidden)
-            }
-            _ => {
-                adapter = SecondOrderAdapter::new(&mut sys);
-                SystemHandle::first_order(&mut adapter)
-            }
-        };
-        let mut driver = Driver::from_config(&cfg).unwrap();
-        driver
-            .solve(&mut handle, 0.0, &y0, 0.25, &mut RunOptions::default())
-            .unwrap()
-            .summary
+    // The joint-1 motor (the first motor coordinate) held.
+    let hold_joint1_motor: fn(&mut RobotSystem) = |sys| {
+        let motor = sys.model().bodies.iter().find_map(|b| b.motor_coord);
+        sys.hold(motor.unwrap(), Hold::Locked);
     };
-    let (r, f, j) = (run(0), run(1), run(2));
+    let run = |form| run(&model, hold_joint1_motor, &cfg, &y0, 0.25, form);
+    let (r, f, j) = (
+        run(Form::Residual),
+        run(Form::Forward),
+        run(Form::FirstOrder),
+    );
     let scale = j.y.amax();
     for (name, x) in [
         ("residual form", &r),
@@ -175,23 +205,8 @@ fn radau5_residual_form_carries_the_brakes_on_release() {
     let mut cfg = IntegratorConfig::new(Method::Radau5);
     cfg.common.rtol = 1e-6;
     cfg.common.atol = Tolerance::Scalar(1e-8);
-    let run = |residual: bool| {
-        let mut sys = RobotSystem::new(&model);
-        sys.lock_motors();
-        let mut adapter;
-        let mut handle = if residual {
-            SystemHandle::second_order(&mut sys)
-        } else {
-            adapter = SecondOrderAdapter::new(&mut sys);
-            SystemHandle::first_order(&mut adapter)
-        };
-        let mut driver = Driver::from_config(&cfg).unwrap();
-        driver
-            .solve(&mut handle, 0.0, &y0, 1.0, &mut RunOptions::default())
-            .unwrap()
-            .summary
-    };
-    let (r, j) = (run(true), run(false));
+    let run = |form| run(&model, |sys| sys.lock_motors(), &cfg, &y0, 1.0, form);
+    let (r, j) = (run(Form::Residual), run(Form::FirstOrder));
     let scale = j.y.amax();
     let d = (&r.y - &j.y).amax() / scale;
     let st = &r.stats;

@@ -462,10 +462,8 @@ impl Radau5 {
 
     fn factor(&mut self, sys: &mut SystemHandle<'_>, h: f64) -> bool {
         sys.stats.factorizations += 1;
-        let ok = self.lin.factor(
-            self.k.u1 / h,
-            Complex::new(self.k.alph / h, self.k.beta / h),
-        );
+        let (fac1, alphn, betan) = self.shifts(h);
+        let ok = self.lin.factor(fac1, Complex::new(alphn, betan));
         self.lu_valid = ok;
         self.lu_h = h;
         ok
@@ -577,7 +575,7 @@ impl Radau5 {
         let mut newt: u32 = 0;
         let mut dynold = 0.0f64;
         let mut thqold = 0.0f64;
-        let shifts = (self.k.u1 / h, self.k.alph / h, self.k.beta / h);
+        let shifts = self.shifts(h);
         loop {
             if newt >= nit {
                 if self.leave_residual_form(h) {
@@ -660,16 +658,9 @@ impl Radau5 {
         Ok(!self.fz.iter().any(|f| f.iter().any(|x| !x.is_finite())))
     }
 
-    /// Component `i` (a speed row, m ≤ i < n) of the acceleration at stage `s` that the
-    /// current iterate `w` implies, for a step of size `h`.
-    fn stage_acceleration(&self, s: usize, h: f64, i: usize) -> f64 {
-        let m = self.n / 2;
-        stage_acceleration(
-            &self.w,
-            (self.k.u1 / h, self.k.alph / h, self.k.beta / h),
-            s,
-            m + i,
-        )
+    /// The transformed system's shifts (γ̂, α̂, β̂)/h for a step of size `h`.
+    fn shifts(&self, h: f64) -> (f64, f64, f64) {
+        (self.k.u1 / h, self.k.alph / h, self.k.beta / h)
     }
 
     /// The residual form of [`Radau5::evaluate_stages`] for a second-order system: at each
@@ -684,7 +675,7 @@ impl Radau5 {
     ) -> Result<Option<bool>, IntegratorError> {
         let m = self.n / 2;
         let cs = [self.k.c1, self.k.c2, 1.0];
-        let shifts = (self.k.u1 / h, self.k.alph / h, self.k.beta / h);
+        let shifts = self.shifts(h);
         let [q, v, a, res] = &mut self.stage;
         for s in 0..3 {
             for i in 0..m {
@@ -884,9 +875,10 @@ impl Radau5 {
             // stage's acceleration (c₃ = 1; M·a = f there to the Newton tolerance), instead of
             // one more forward-dynamics evaluation.
             let m = self.n / 2;
+            let shifts = self.shifts(h);
             for i in 0..m {
                 self.f0[i] = self.y[m + i];
-                self.f0[m + i] = self.stage_acceleration(2, h, i);
+                self.f0[m + i] = stage_acceleration(&self.w, shifts, 2, m + i);
             }
         } else if crate::integrator::first_non_finite(&self.y).is_none() {
             sys.rhs(self.t, &self.y, &mut self.f0)?;

@@ -182,12 +182,16 @@ pub fn run(args: &SimulateArgs) -> ExitCode {
         Ok(r) => {
             let s = &r.summary;
             out!(
-                "{}: {} s simulated in {:.3} s wall ({} steps, {} f evaluations); stop: {}",
+                "{}: {} s simulated in {:.3} s wall ({} steps, {} f evaluations{}); stop: {}",
                 r.dir.display(),
                 s.final_time,
                 s.wall_time,
                 s.integrator.accepted_steps,
                 s.integrator.f_evals,
+                match s.integrator.residual_evals {
+                    0 => String::new(),
+                    n => format!(", {n} residuals"),
+                },
                 s.stop
             );
             if let Some(d) = &s.energy_drift {
