@@ -39,7 +39,7 @@
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use super::so3;
-use crate::model::modal::packed_mat_vec;
+use crate::model::modal::{dot, packed_mat_vec};
 use crate::model::BeamModes;
 
 /// Configuration-dependent modal sums of one flexible body, written by the position pass.
@@ -77,13 +77,14 @@ pub(crate) struct FlexState {
     /// `quart[k] = ∫ρ (He)_k ėᵀHė` \[kg·m/s²\] of the last [`FlexState::velocity_terms`].
     pub quart: Vec<f64>,
     /// Packed pair products `e_j e_k` and `Q̂` times them (position pass), the same for the
-    /// modal speeds (velocity pass), and the block outer products `e_b ⊗ e_c`.
+    /// modal speeds (velocity pass).
     eps: Vec<f64>,
     dq: Vec<f64>,
     eps_dot: Vec<f64>,
     dq_dot: Vec<f64>,
     tau_dot: Vec<f64>,
-    eo: Vec<f64>,
+    /// `e_j d_j` [m] of the last [`FlexState::update`].
+    edir: Vec<Vector3<f64>>,
 }
 
 impl FlexState {
@@ -118,7 +119,7 @@ impl FlexState {
             eps_dot: vec![0.0; modes.quartic.len()],
             dq_dot: vec![0.0; modes.quartic.len()],
             tau_dot: vec![0.0; if modes.quartic.is_empty() { 0 } else { n }],
-            eo: vec![0.0; if modes.quartic.is_empty() { 0 } else { n * n }],
+            edir: vec![Vector3::zeros(); n],
         }
     }
 
@@ -145,7 +146,7 @@ impl FlexState {
         let (gamma0, gamma1) = self.quadratic_sums(modes, e);
         self.cubic_sums(modes, e);
         let q4sum = self.quartic_sums(modes, e);
-        let t3v = self.second_order_partials(modes, e);
+        let t3v = self.second_order_partials(modes);
         let (ax, o) = (modes.axis, modes.origin);
         let p_tot = pe - (o * gamma0 + ax * gamma1) * ax.transpose() * 0.5;
         let d_tot = dm - (t3v * ax.transpose() + ax * t3v.transpose()) * 0.5
@@ -165,30 +166,24 @@ impl FlexState {
         e: &[f64],
     ) -> (Vector3<f64>, Matrix3<f64>, Matrix3<f64>) {
         let n = modes.len();
-        let dirs = &modes.directions;
         let mass = modes.mass.as_slice();
+        for ((ed, d), &ej) in self.edir.iter_mut().zip(&modes.directions).zip(e) {
+            *ed = d * ej;
+        }
         let mut s = mc;
         let mut pe = Matrix3::zeros();
         let mut dm = Matrix3::zeros();
-        for k in 0..n {
-            let col = &mass[k * n..(k + 1) * n];
-            // The modes of one block share their direction: y_k = Σ_blocks d_B Σ_{j∈B} m_jk e_j.
+        for (k, col) in mass.chunks_exact(n).enumerate() {
+            // y_k = Σ_j m_jk (e_j d_j): m_jk vanishes across blocks only when the shapes
+            // differ, so the sum runs over every j.
             let mut y = Vector3::zeros();
-            let mut j = 0;
-            while j < n {
-                let b = modes.blocks[j].clone();
-                let x: f64 = col[b.clone()]
-                    .iter()
-                    .zip(&e[b.clone()])
-                    .map(|(m, e)| m * e)
-                    .sum();
-                y += dirs[j] * x;
-                j = b.end;
+            for (&m, ed) in col.iter().zip(&self.edir) {
+                y += ed * m;
             }
             self.y[k] = y;
             s += modes.first_moment[k] * e[k];
             pe += modes.p_tensor[k] * e[k];
-            dm += y * (dirs[k] * e[k]).transpose();
+            dm += y * self.edir[k].transpose();
         }
         (s, pe, dm)
     }
@@ -213,21 +208,24 @@ impl FlexState {
     fn quadratic_sums(&mut self, modes: &BeamModes, e: &[f64]) -> (f64, f64) {
         let n = modes.len();
         let (g0, g1) = (modes.fs_mass.as_slice(), modes.fs_moment.as_slice());
-        let blocks = &modes.blocks;
         let mut gamma0 = 0.0;
         let mut gamma1 = 0.0;
-        for k in 0..n {
-            let b = blocks[k].clone();
-            // G, G₁ symmetric: column k.
-            let (mut a0, mut a1) = (0.0, 0.0);
-            for l in b {
-                a0 += g0[l + k * n] * e[l];
-                a1 += g1[l + k * n] * e[l];
+        for b in &modes.quartic.blocks {
+            let eb = &e[b.clone()];
+            for k in b.clone() {
+                // G, G₁ symmetric and block-diagonal: the block's part of column k.
+                let c0 = &g0[k * n + b.start..k * n + b.end];
+                let c1 = &g1[k * n + b.start..k * n + b.end];
+                let (mut a0, mut a1) = (0.0, 0.0);
+                for ((x0, x1), el) in c0.iter().zip(c1).zip(eb) {
+                    a0 += x0 * el;
+                    a1 += x1 * el;
+                }
+                self.ge[k] = a0;
+                self.g1e[k] = a1;
+                gamma0 += a0 * e[k];
+                gamma1 += a1 * e[k];
             }
-            self.ge[k] = a0;
-            self.g1e[k] = a1;
-            gamma0 += a0 * e[k];
-            gamma1 += a1 * e[k];
         }
         (gamma0, gamma1)
     }
@@ -237,22 +235,20 @@ impl FlexState {
     fn cubic_sums(&mut self, modes: &BeamModes, e: &[f64]) {
         let n = modes.len();
         let t3 = &modes.fs_cubic;
-        let blocks = &modes.blocks;
         let a = self.a.as_mut_slice();
-        for j in 0..n {
-            let mut tj = 0.0;
-            for k in 0..n {
-                let b = blocks[k].clone();
-                let base = (j * n + k) * n;
-                let x: f64 = t3[base + b.start..base + b.end]
-                    .iter()
-                    .zip(&e[b])
-                    .map(|(t, el)| t * el)
-                    .sum();
-                a[j + k * n] = x;
-                tj += x * e[k];
+        self.tau.fill(0.0);
+        for b in &modes.quartic.blocks {
+            let eb = &e[b.clone()];
+            for k in b.clone() {
+                let (ek, col) = (e[k], &mut a[k * n..(k + 1) * n]);
+                for (j, (ajk, tj)) in col.iter_mut().zip(self.tau.iter_mut()).enumerate() {
+                    // T_{j,kl} vanishes for l outside k's block.
+                    let row = &t3[(j * n + k) * n + b.start..(j * n + k) * n + b.end];
+                    let x = dot(row, eb);
+                    *ajk = x;
+                    *tj += x * ek;
+                }
             }
-            self.tau[j] = tj;
         }
     }
 
@@ -267,26 +263,30 @@ impl FlexState {
         let qf = &modes.quartic;
         qf.products(e, &mut self.eps);
         packed_mat_vec(&qf.quartic, &self.eps, &mut self.dq);
-        let mut q4sum = 0.0;
-        for j in 0..n {
-            let mut ck = 0.0;
-            for l in blocks[j].clone() {
-                ck += self.dq[qf.pair_index[j * n + l]] * e[l];
+        // c_j = Σ_l D_jl e_l over the packed pairs (D symmetric).
+        self.c.fill(0.0);
+        for (&(j, l), &d) in qf.pairs.iter().zip(&self.dq) {
+            self.c[j] += d * e[l];
+            if j != l {
+                self.c[l] += d * e[j];
             }
-            self.c[j] = ck;
-            q4sum += ck * e[j];
         }
-        qf.outer(e, &mut self.eo);
-        let nb = qf.blocks.len();
+        let q4sum: f64 = self.c.iter().zip(e).map(|(c, e)| c * e).sum();
         let r = self.r.as_mut_slice();
+        // The cross blocks are stored one after the other in (j, k ≥ j) order, row l of
+        // block (j, k) holding Q_{jl,km} for m in k's block: B_jk = Σ_l e_l Σ_m Q_{jl,km} e_m.
+        let mut q = qf.cross.as_slice();
         for j in 0..n {
-            let bj = qf.block_of[j];
+            let bj = blocks[j].clone();
             for k in j..n {
-                let bk = qf.block_of[k];
-                let len = blocks[j].len() * blocks[k].len();
-                let o = &self.eo[qf.outer_offset[bj * nb + bk]..][..len];
-                let q = &qf.cross[qf.cross_offset[j * n + k]..][..len];
-                let b: f64 = q.iter().zip(o).map(|(q, o)| q * o).sum();
+                let bk = blocks[k].clone();
+                let ek = &e[bk.clone()];
+                let (qjk, rest) = q.split_at(bj.len() * bk.len());
+                q = rest;
+                let mut b = 0.0;
+                for (row, &el) in qjk.chunks_exact(bk.len()).zip(&e[bj.clone()]) {
+                    b += el * dot(row, ek);
+                }
                 r[j + k * n] += b;
                 if k != j {
                     r[k + j * n] += b;
@@ -303,14 +303,14 @@ impl FlexState {
     /// W_k = P_kᵀ + d_k u_kᵀ + a z_kᵀ, tr W_k = tr P_k + d_k·u_k + a·z_k.
     /// Returns `Σ_j τ_j e_j d_j` (body frame) for the deformed inertia.
     #[inline]
-    fn second_order_partials(&mut self, modes: &BeamModes, e: &[f64]) -> Vector3<f64> {
+    fn second_order_partials(&mut self, modes: &BeamModes) -> Vector3<f64> {
         let n = modes.len();
         let ax = modes.axis;
         let o = modes.origin;
         let dirs = &modes.directions;
         let mut t3v = Vector3::zeros();
-        for j in 0..n {
-            t3v += dirs[j] * (e[j] * self.tau[j]);
+        for (ed, &tj) in self.edir.iter().zip(&self.tau) {
+            t3v += ed * tj;
         }
         let oxa = o.cross(&ax);
         let a = self.a.as_slice();
@@ -318,8 +318,8 @@ impl FlexState {
             let dk = dirs[k];
             let acol = &a[k * n..(k + 1) * n];
             let mut sum_ad = Vector3::zeros();
-            for ((d, &ajk), &ej) in dirs.iter().zip(acol).zip(e) {
-                sum_ad += d * (ej * ajk);
+            for (ed, &ajk) in self.edir.iter().zip(acol) {
+                sum_ad += ed * ajk;
             }
             let u = self.y[k] - ax * (0.5 * self.tau[k]);
             let z = -(o * self.ge[k]) - ax * (self.g1e[k] - 0.5 * self.c[k]) - sum_ad;
@@ -372,12 +372,12 @@ impl FlexState {
             v += modes.directions[j].cross(&ax) * (e[j] * self.tau_dot[j]);
         }
         packed_mat_vec(&qf.quartic, &self.eps_dot, &mut self.dq_dot);
-        for k in 0..n {
-            let mut x = 0.0;
-            for p in blocks[k].clone() {
-                x += self.dq_dot[qf.pair_index[k * n + p]] * e[p];
+        self.quart.fill(0.0);
+        for (&(k, p), &d) in qf.pairs.iter().zip(&self.dq_dot) {
+            self.quart[k] += d * e[p];
+            if k != p {
+                self.quart[p] += d * e[k];
             }
-            self.quart[k] = x;
         }
         (gdd, v)
     }

@@ -519,9 +519,6 @@ pub struct BeamModes {
 pub struct QuarticForms {
     /// The packed pairs `(j, k)`, `j ≤ k`, one direction's block after the other.
     pub pairs: Vec<(usize, usize)>,
-    /// `pair_index[j·n + k]`: the packed index of `(min, max)` for modes of one block
-    /// (`usize::MAX` across blocks).
-    pub pair_index: Vec<usize>,
     /// `Q̂[p·P + p′] = Q_{p,p′}·w_{p′}` [kg/m], `w = 2` for `j ≠ k` (each off-diagonal product
     /// stands for both orders), so `(Q̂ ε)_p = Σ_{lm} Q_{p,lm} e_l e_m`.
     pub quartic: Vec<f64>,
@@ -531,11 +528,6 @@ pub struct QuarticForms {
     pub cubic: Vec<f64>,
     /// The distinct direction blocks (ranges of modes).
     pub blocks: Vec<std::ops::Range<usize>>,
-    /// `block_of[j]`: index in `blocks` of mode j's block.
-    pub block_of: Vec<usize>,
-    /// `outer_offset[b·nb + c]`: where the outer product `e_b ⊗ e_c` (row-major, `|b|·|c|`)
-    /// starts in an n²-long buffer.
-    pub outer_offset: Vec<usize>,
     /// `cross[cross_offset[j·n + k] ..][(l − b(j).start)·|b(k)| + m − b(k).start] =
     /// Q_{jl,km}` for `k ≥ j` [kg/m].
     pub cross: Vec<f64>,
@@ -557,24 +549,15 @@ impl QuarticForms {
             return Self::default();
         }
         let mut distinct: Vec<std::ops::Range<usize>> = Vec::new();
-        let mut block_of = vec![0; n];
-        for (j, b) in blocks.iter().enumerate() {
-            let i = match distinct.iter().position(|d| d == b) {
-                Some(i) => i,
-                None => {
-                    distinct.push(b.clone());
-                    distinct.len() - 1
-                }
-            };
-            block_of[j] = i;
+        for b in blocks {
+            if !distinct.contains(b) {
+                distinct.push(b.clone());
+            }
         }
         let mut pairs = Vec::new();
-        let mut pair_index = vec![usize::MAX; n * n];
         for b in &distinct {
             for j in b.clone() {
                 for k in j..b.end {
-                    pair_index[j * n + k] = pairs.len();
-                    pair_index[k * n + j] = pairs.len();
                     pairs.push((j, k));
                 }
             }
@@ -593,15 +576,6 @@ impl QuarticForms {
             }
             out
         };
-        let nb = distinct.len();
-        let mut outer_offset = vec![0; nb * nb];
-        let mut off = 0;
-        for (bi, b) in distinct.iter().enumerate() {
-            for (ci, c) in distinct.iter().enumerate() {
-                outer_offset[bi * nb + ci] = off;
-                off += b.len() * c.len();
-            }
-        }
         let mut cross = Vec::new();
         let mut cross_offset = vec![usize::MAX; n * n];
         for j in 0..n {
@@ -626,10 +600,7 @@ impl QuarticForms {
             quartic: pack(q4),
             curvature: pack(c4),
             pairs,
-            pair_index,
             blocks: distinct,
-            block_of,
-            outer_offset,
             cross,
             cross_offset,
         }
@@ -651,22 +622,6 @@ impl QuarticForms {
             *o = e[j] * e[k];
         }
     }
-
-    /// `e_b ⊗ e_c` for every pair of blocks `b ≤ c` (the ones the cross blocks, `k ≥ j`, read),
-    /// into `out` (length n², laid out by `outer_offset`).
-    pub fn outer(&self, e: &[f64], out: &mut [f64]) {
-        let nb = self.blocks.len();
-        for (bi, b) in self.blocks.iter().enumerate() {
-            for (ci, c) in self.blocks.iter().enumerate().skip(bi) {
-                let o = &mut out[self.outer_offset[bi * nb + ci]..][..b.len() * c.len()];
-                for (r, &eb) in o.chunks_exact_mut(c.len()).zip(&e[b.clone()]) {
-                    for (x, &ec) in r.iter_mut().zip(&e[c.clone()]) {
-                        *x = eb * ec;
-                    }
-                }
-            }
-        }
-    }
 }
 
 /// Row-by-vector products `out_r = Σ_p a[r·P + p] x_p` of a packed matrix of rows of length
@@ -674,8 +629,36 @@ impl QuarticForms {
 pub(crate) fn packed_mat_vec(a: &[f64], x: &[f64], out: &mut [f64]) {
     let np = x.len();
     for (o, row) in out.iter_mut().zip(a.chunks_exact(np)) {
-        *o = row.iter().zip(x).map(|(a, x)| a * x).sum();
+        *o = dot(row, x);
     }
+}
+
+/// `Σ_i a_i b_i` over the shorter of the two slices. From 8 entries on (the packed quartic
+/// rows), in four interleaved partial sums, which the compiler keeps in SIMD lanes, and a
+/// scalar tail; shorter ones (a block of modes) in one running sum.
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let len = a.len().min(b.len());
+    if len < 8 {
+        let mut sum = 0.0;
+        for i in 0..len {
+            sum += a[i] * b[i];
+        }
+        return sum;
+    }
+    let (ca, cb) = (a[..len].chunks_exact(4), b[..len].chunks_exact(4));
+    let (ta, tb) = (ca.remainder(), cb.remainder());
+    let mut acc = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let mut sum = (acc[0] + acc[2]) + (acc[1] + acc[3]);
+    for (x, y) in ta.iter().zip(tb) {
+        sum += x * y;
+    }
+    sum
 }
 
 impl BeamModes {
@@ -1274,9 +1257,6 @@ mod tests {
                 "{j}: {x} vs {dense}"
             );
         }
-        let mut outer = vec![0.0; n * n];
-        qf.outer(&e, &mut outer);
-        let nb = qf.blocks.len();
         for j in 0..n {
             for k in j..n {
                 let mut dense = 0.0;
@@ -1285,10 +1265,15 @@ mod tests {
                         dense += at(&m.fs_quartic, j, l, k, p) * e[l] * e[p];
                     }
                 }
-                let len = m.blocks[j].len() * m.blocks[k].len();
-                let o = &outer[qf.outer_offset[qf.block_of[j] * nb + qf.block_of[k]]..][..len];
-                let c = &qf.cross[qf.cross_offset[j * n + k]..][..len];
-                let b: f64 = c.iter().zip(o).map(|(c, o)| c * o).sum();
+                // Row l of block (j, k) times e over k's block, weighted by e_l (as in
+                // `FlexState::update`).
+                let (bj, bk) = (m.blocks[j].clone(), m.blocks[k].clone());
+                let c = &qf.cross[qf.cross_offset[j * n + k]..][..bj.len() * bk.len()];
+                let b: f64 = c
+                    .chunks_exact(bk.len())
+                    .zip(&e[bj])
+                    .map(|(row, el)| el * dot(row, &e[bk.clone()]))
+                    .sum();
                 assert!(
                     (b - dense).abs() <= 1e-13 * dense.abs().max(1e-30),
                     "({j}, {k}): {b} vs {dense}"
