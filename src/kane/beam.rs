@@ -234,20 +234,21 @@ impl FlexState {
     #[inline]
     fn cubic_sums(&mut self, modes: &BeamModes, e: &[f64]) {
         let n = modes.len();
-        let t3 = &modes.fs_cubic;
         let a = self.a.as_mut_slice();
         self.tau.fill(0.0);
-        for b in &modes.quartic.blocks {
-            let eb = &e[b.clone()];
-            for k in b.clone() {
-                let (ek, col) = (e[k], &mut a[k * n..(k + 1) * n]);
-                for (j, (ajk, tj)) in col.iter_mut().zip(self.tau.iter_mut()).enumerate() {
-                    // T_{j,kl} vanishes for l outside k's block.
-                    let row = &t3[(j * n + k) * n + b.start..(j * n + k) * n + b.end];
-                    let x = dot(row, eb);
-                    *ajk = x;
-                    *tj += x * ek;
+        // T_{j,kl} vanishes for l outside k's block: column k of A is Σ_{l∈b(k)} e_l T_{·,kl}.
+        let mut t = modes.quartic.cubic_cols.as_slice();
+        for (k, col) in a.chunks_exact_mut(n).enumerate() {
+            col.fill(0.0);
+            for &el in &e[modes.blocks[k].clone()] {
+                let (tl, rest) = t.split_at(n);
+                t = rest;
+                for (x, &tv) in col.iter_mut().zip(tl) {
+                    *x += tv * el;
                 }
+            }
+            for (tj, &x) in self.tau.iter_mut().zip(col.iter()) {
+                *tj += x * e[k];
             }
         }
     }

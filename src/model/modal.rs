@@ -526,6 +526,9 @@ pub struct QuarticForms {
     pub curvature: Vec<f64>,
     /// `T̂[j·P + p] = T_{j,p}·w_p` [kg/m] of `fs_cubic` (n × P), so `(T̂ ε)_j = Σ_kl T_{j,kl} e_k e_l`.
     pub cubic: Vec<f64>,
+    /// `T_{j,kl}` by columns: for each k, for each l in k's block, the n entries j
+    /// (contiguous) [kg/m], so `A_·k = Σ_{l∈b(k)} e_l T_{·,kl}` is a few axpys.
+    pub cubic_cols: Vec<f64>,
     /// The distinct direction blocks (ranges of modes).
     pub blocks: Vec<std::ops::Range<usize>>,
     /// `cross[cross_offset[j·n + k] ..][(l − b(j).start)·|b(k)| + m − b(k).start] =
@@ -588,6 +591,12 @@ impl QuarticForms {
                 }
             }
         }
+        let mut cubic_cols = Vec::with_capacity(n * n * n);
+        for k in 0..n {
+            for l in blocks[k].clone() {
+                cubic_cols.extend((0..n).map(|j| t3[(j * n + k) * n + l]));
+            }
+        }
         let mut cubic = vec![0.0; n * np];
         for j in 0..n {
             for (p, &(k, l)) in pairs.iter().enumerate() {
@@ -597,6 +606,7 @@ impl QuarticForms {
         }
         QuarticForms {
             cubic,
+            cubic_cols,
             quartic: pack(q4),
             curvature: pack(c4),
             pairs,
