@@ -68,20 +68,21 @@ impl<T: ComplexField<RealField = f64> + Copy> DenseLu<T> {
             if p != k {
                 self.a.swap_rows(k, p);
             }
-            let inv = T::one() / self.a[(k, k)];
-            for i in k + 1..n {
-                self.a[(i, k)] *= inv;
+            let a = self.a.as_mut_slice();
+            let inv = T::one() / a[k + k * n];
+            for x in &mut a[k * n + k + 1..(k + 1) * n] {
+                *x *= inv;
             }
-            for j in k + 1..n {
-                let akj = self.a[(k, j)];
+            // The trailing columns: a[k+1.., j] −= a[k+1.., k]·a[k, j] (contiguous slices).
+            let (left, right) = a.split_at_mut((k + 1) * n);
+            let col_k = &left[k * n + k + 1..];
+            for col_j in right.chunks_exact_mut(n) {
+                let akj = col_j[k];
                 if akj == T::zero() {
                     continue;
                 }
-                let (left, right) = self.a.as_mut_slice().split_at_mut(j * n);
-                let col_k = &left[k * n..(k + 1) * n];
-                let col_j = &mut right[..n];
-                for i in k + 1..n {
-                    col_j[i] -= col_k[i] * akj;
+                for (x, &l) in col_j[k + 1..].iter_mut().zip(col_k) {
+                    *x -= l * akj;
                 }
             }
         }
@@ -113,23 +114,23 @@ impl<T: ComplexField<RealField = f64> + Copy> DenseLu<T> {
         }
         let a = self.a.as_slice();
         // L y = P b (unit diagonal), column oriented.
-        for j in 0..n {
-            let bj = b[j];
+        for (j, col) in a.chunks_exact(n).enumerate() {
+            let (head, tail) = b.split_at_mut(j + 1);
+            let bj = head[j];
             if bj != T::zero() {
-                let col = &a[j * n..(j + 1) * n];
-                for i in j + 1..n {
-                    b[i] -= col[i] * bj;
+                for (x, &l) in tail.iter_mut().zip(&col[j + 1..]) {
+                    *x -= l * bj;
                 }
             }
         }
         // U x = y.
-        for j in (0..n).rev() {
-            let col = &a[j * n..(j + 1) * n];
-            b[j] /= col[j];
-            let bj = b[j];
+        for (j, col) in a.chunks_exact(n).enumerate().rev() {
+            let (head, tail) = b.split_at_mut(j);
+            tail[0] /= col[j];
+            let bj = tail[0];
             if bj != T::zero() {
-                for i in 0..j {
-                    b[i] -= col[i] * bj;
+                for (x, &u) in head.iter_mut().zip(&col[..j]) {
+                    *x -= u * bj;
                 }
             }
         }

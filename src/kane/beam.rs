@@ -85,6 +85,11 @@ pub(crate) struct FlexState {
     tau_dot: Vec<f64>,
     /// `e_j d_j` [m] of the last [`FlexState::update`].
     edir: Vec<Vector3<f64>>,
+    /// [`FlexState::coriolis_extra`] of every mode, from the last
+    /// [`FlexState::velocity_terms`] \[kg·m/s\].
+    cor: Vec<Vector3<f64>>,
+    /// Scratch: `A ė` \[kg/s\].
+    aed: Vec<f64>,
 }
 
 impl FlexState {
@@ -120,6 +125,8 @@ impl FlexState {
             dq_dot: vec![0.0; modes.quartic.len()],
             tau_dot: vec![0.0; if modes.quartic.is_empty() { 0 } else { n }],
             edir: vec![Vector3::zeros(); n],
+            cor: vec![Vector3::zeros(); n],
+            aed: vec![0.0; n],
         }
     }
 
@@ -347,8 +354,10 @@ impl FlexState {
         }
         if ed.iter().all(|x| *x == 0.0) {
             self.quart.fill(0.0);
+            self.cor.fill(Vector3::zeros());
             return (0.0, Vector3::zeros());
         }
+        self.coriolis_sums(modes, ed);
         let ax = modes.axis;
         let g0 = modes.fs_mass.as_slice();
         let blocks = &modes.blocks;
@@ -383,26 +392,33 @@ impl FlexState {
         (gdd, v)
     }
 
-    /// Second-order part of `∫ρ δ̇ × ψ_k dm` for modal speeds `ed`:
-    /// `−Σ_j ė_j [A_jk d_j×a + A_kj a×d_k]` (zero for linear kinematics).
-    pub fn coriolis_extra(&self, modes: &BeamModes, k: usize, ed: &[f64]) -> Vector3<f64> {
-        if !modes.is_second_order() {
-            return Vector3::zeros();
-        }
+    /// Second-order part of `∫ρ δ̇ × ψ_k dm` for the modal speeds `ė` of the last
+    /// [`FlexState::velocity_terms`]: `−Σ_j ė_j [A_jk d_j×a + A_kj a×d_k]` \[kg·m/s\] (zero for
+    /// linear kinematics).
+    pub fn coriolis_extra(&self, k: usize) -> Vector3<f64> {
+        self.cor[k]
+    }
+
+    /// Fills `cor` for modal speeds `ed`: with `a1_k = Σ_j A_jk ė_j d_j` and `a2 = A ė`,
+    /// `cor_k = −(a1_k × a + a2_k a × d_k)`.
+    fn coriolis_sums(&mut self, modes: &BeamModes, ed: &[f64]) {
         let ax = modes.axis;
-        let dk = modes.directions[k];
         let n = ed.len();
         let a = self.a.as_slice();
-        let col = &a[k * n..(k + 1) * n];
-        let mut a1 = Vector3::zeros();
-        let mut a2 = 0.0;
-        for (j, ((&edj, &ajk), d)) in ed.iter().zip(col).zip(&modes.directions).enumerate() {
-            if edj != 0.0 {
-                a1 += d * (ajk * edj);
-                a2 += a[k + j * n] * edj;
+        let a2 = &mut self.aed;
+        a2.fill(0.0);
+        for (col, &edj) in a.chunks_exact(n).zip(ed) {
+            for (x, &akj) in a2.iter_mut().zip(col) {
+                *x += akj * edj;
             }
         }
-        -(a1.cross(&ax) + ax.cross(&dk) * a2)
+        for (k, col) in a.chunks_exact(n).enumerate() {
+            let mut a1 = Vector3::zeros();
+            for ((&edj, &ajk), d) in ed.iter().zip(col).zip(&modes.directions) {
+                a1 += d * (ajk * edj);
+            }
+            self.cor[k] = -(a1.cross(&ax) + ax.cross(&modes.directions[k]) * a2[k]);
+        }
     }
 }
 

@@ -379,7 +379,7 @@ fn flexible_inertia(
         } else {
             0.0
         };
-        let cor = y1.cross(&dk) + fs.coriolis_extra(modes, k, ed);
+        let cor = y1.cross(&dk) + fs.coriolis_extra(k);
         pass[k] += et.dot(&acc) + fs.hk[k].dot(&alpha) + omega.dot(&(fs.w[k] * omega))
             - w2 * fs.trw[k]
             + 2.0 * omega.dot(&cor)
