@@ -18,6 +18,12 @@ Run: apt-get install valgrind; pip install numpy pyyaml; cargo build --release;
                                      [--opts "--rtol 3e-3" --opts ""]
 Each --opts is one option set passed to `flexkane simulate` (default: none, the plain run).
 A callgrind run takes about 60x the run's wall time (5 s for the fall).
+
+Per call of `kane::forward_dynamics` instead (examples/forward_calls.rs, the models of
+benches/dynamics.rs): `cargo build --release --example forward_calls;
+python3 scripts/instructions.py --per-call paper,paper_files [--example PATH[,PATH]]`. Each model
+runs at 1000 and at 3000 calls; the difference over 2000 is the cost of one call, without the
+loading.
 """
 
 from __future__ import annotations
@@ -55,6 +61,22 @@ def run(exe, scen, opts, out):
     return int(m.group(1)) / 1e6, summary, {h: data[:, i] for i, h in enumerate(header)}
 
 
+def per_call(exes, models):
+    """Instructions per forward-dynamics call of each model, for each example binary."""
+    print(f"{'model':28s} {'binary':40s} {'instructions per call':>22s}")
+    for model in models:
+        for exe in exes:
+            counts = []
+            for calls in (1000, 3000):
+                cmd = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", exe, model, str(calls)]
+                p = subprocess.run(cmd, capture_output=True, text=True, cwd=pareto.ROOT)
+                m = re.search(r"Collected : (\d+)", p.stderr)
+                if p.returncode != 0 or m is None:
+                    raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stderr[-2000:]}")
+                counts.append(int(m.group(1)))
+            print(f"{model:28s} {exe[-40:]:40s} {(counts[1] - counts[0]) / 2000:22.0f}", flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--flexkane", default=os.path.join(pareto.ROOT, "target", "release", "flexkane"),
@@ -62,9 +84,17 @@ def main(argv=None):
     ap.add_argument("--modes", type=int, default=3, help="modes per bending direction")
     ap.add_argument("--cases", default="locked,fall")
     ap.add_argument("--opts", action="append", help="an option set for `flexkane simulate` (repeatable)")
+    ap.add_argument("--per-call", metavar="MODELS",
+                    help="instead of runs: instructions per kane::forward_dynamics call of these models "
+                         "(comma-separated; see examples/forward_calls.rs)")
+    ap.add_argument("--example", default=os.path.join(pareto.ROOT, "target", "release", "examples", "forward_calls"),
+                    help="the forward_calls example binary, or several separated by commas (A/B)")
     args = ap.parse_args(argv)
     if shutil.which("valgrind") is None:
         raise SystemExit("valgrind is not installed (apt-get install valgrind)")
+    if args.per_call:
+        per_call(args.example.split(","), args.per_call.split(","))
+        return
     exes = args.flexkane.split(",")
     optss = args.opts or [""]
     tmp = tempfile.mkdtemp(prefix="flexkane_instr_")
