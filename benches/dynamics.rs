@@ -34,13 +34,6 @@ fn bench_inverse(
     });
 }
 
-fn state(model: &Model) -> (DVector<f64>, DVector<f64>, DVector<f64>) {
-    let n = model.dof();
-    let q = DVector::from_fn(n, |i, _| 0.01 * ((i * 37 % 11) as f64 - 5.0));
-    let v = DVector::from_fn(n, |i, _| 0.02 * ((i * 17 % 7) as f64 - 3.0));
-    (q, v, DVector::from_element(n, 1.0))
-}
-
 fn bench(c: &mut Criterion) {
     for (name, urdf, flex) in [
         ("ur5_rigid", "robots/ur5_flex/ur5.urdf", None),
@@ -67,7 +60,7 @@ fn bench(c: &mut Criterion) {
     ] {
         let model = common::bundled(urdf, flex);
         let mut data = Data::new(&model);
-        let (q, v, tau) = state(&model);
+        let (q, v, tau) = common::bench_state(&model);
         c.bench_function(&format!("forward_dynamics/{name}"), |b| {
             b.iter(|| {
                 kane::forward_dynamics(
@@ -96,7 +89,7 @@ fn bench(c: &mut Criterion) {
     }
     let model = common::paper(2, false);
     let mut data = Data::new(&model);
-    let (q, v, tau) = state(&model);
+    let (q, v, tau) = common::bench_state(&model);
     c.bench_function("forward_dynamics/paper", |b| {
         b.iter(|| {
             kane::forward_dynamics(
@@ -114,7 +107,7 @@ fn bench(c: &mut Criterion) {
     for n in [2, 6, 12, 24, 48] {
         let model = common::flexible_chain(n);
         let mut data = Data::new(&model);
-        let (q, v, tau) = state(&model);
+        let (q, v, tau) = common::bench_state(&model);
         group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter(|| {
                 kane::forward_dynamics(
@@ -149,7 +142,7 @@ fn bench(c: &mut Criterion) {
     for (name, model) in &models {
         let mut data = Data::new(model);
         let mut aba = kane::AbaData::new(model);
-        let (q, v, tau) = state(model);
+        let (q, v, tau) = common::bench_state(model);
         group.bench_function(BenchmarkId::new("composite", name), |b| {
             b.iter(|| {
                 kane::forward_dynamics(

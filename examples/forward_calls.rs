@@ -15,7 +15,6 @@
 mod common;
 
 use flexkane::kane::{self, Data};
-use nalgebra::DVector;
 use std::hint::black_box;
 
 fn main() {
@@ -49,11 +48,8 @@ fn main() {
             std::process::exit(2);
         }
     };
-    // The state of benches/dynamics.rs.
     let n = model.dof();
-    let q = DVector::from_fn(n, |i, _| 0.01 * ((i * 37 % 11) as f64 - 5.0));
-    let v = DVector::from_fn(n, |i, _| 0.02 * ((i * 17 % 7) as f64 - 3.0));
-    let tau = DVector::from_element(n, 1.0);
+    let (q, v, tau) = common::bench_state(&model);
     let mut data = Data::new(&model);
     let start = std::time::Instant::now();
     for _ in 0..calls {

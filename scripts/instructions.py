@@ -38,27 +38,24 @@ import subprocess
 import sys
 import tempfile
 
-import numpy as np
-
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import pareto  # noqa: E402
 
 
 def run(exe, scen, opts, out):
-    """(instructions in millions, summary.json, states.csv columns) of one callgrind run."""
-    cmd = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null",
-           exe, "simulate", scen, "--out", out, "--no-plots", "--quiet"] + opts
-    p = subprocess.run(cmd, capture_output=True, text=True)
-    m = re.search(r"Collected : (\d+)", p.stderr)
-    if m is None or not os.path.exists(os.path.join(out, "summary.json")):
-        raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stderr[-2000:]}")
+    """(instructions in millions, summary.json, states.csv columns) of one callgrind run
+    (pareto.py's run, under valgrind)."""
+    counts = os.path.join(out, "callgrind.out")
+    os.makedirs(out, exist_ok=True)
+    prefix = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={counts}"]
+    _, t, series, note = pareto.run_flexkane(exe, scen, opts, out, prefix)
+    if t is None or note:
+        raise SystemExit(f"{exe} simulate {scen} under valgrind failed: {note}")
+    with open(counts) as f:
+        m = re.search(r"^(?:summary|totals): (\d+)", f.read(), re.M)
     with open(os.path.join(out, "summary.json")) as f:
         summary = json.load(f)
-    path = os.path.join(out, "states.csv")
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return int(m.group(1)) / 1e6, summary, {h: data[:, i] for i, h in enumerate(header)}
+    return int(m.group(1)) / 1e6, summary, series
 
 
 def per_call(exes, models):

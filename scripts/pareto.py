@@ -282,8 +282,10 @@ def flexkane_settings(quick):
     return out
 
 
-def run_flexkane(exe, scen, opts, out):
-    cmd = [exe, "simulate", scen, "--out", out, "--no-plots", "--quiet"] + opts
+def run_flexkane(exe, scen, opts, out, prefix=()):
+    """(wall time, t, columns, note) of one `flexkane simulate` run; `prefix` goes before the
+    binary (a wrapper such as valgrind, scripts/instructions.py)."""
+    cmd = list(prefix) + [exe, "simulate", scen, "--out", out, "--no-plots", "--quiet"] + opts
     p = subprocess.run(cmd, capture_output=True, text=True)
     summ = os.path.join(out, "summary.json")
     states = os.path.join(out, "states.csv")

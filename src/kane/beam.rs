@@ -271,14 +271,7 @@ impl FlexState {
         let qf = &modes.quartic;
         qf.products(e, &mut self.eps);
         packed_mat_vec(&qf.quartic, &self.eps, &mut self.dq);
-        // c_j = Σ_l D_jl e_l over the packed pairs (D symmetric).
-        self.c.fill(0.0);
-        for (&(j, l), &d) in qf.pairs.iter().zip(&self.dq) {
-            self.c[j] += d * e[l];
-            if j != l {
-                self.c[l] += d * e[j];
-            }
-        }
+        qf.symmetric_times(&self.dq, e, &mut self.c);
         let q4sum: f64 = self.c.iter().zip(e).map(|(c, e)| c * e).sum();
         let r = self.r.as_mut_slice();
         // The cross blocks are stored one after the other in (j, k ≥ j) order, row l of
@@ -382,13 +375,7 @@ impl FlexState {
             v += modes.directions[j].cross(&ax) * (e[j] * self.tau_dot[j]);
         }
         packed_mat_vec(&qf.quartic, &self.eps_dot, &mut self.dq_dot);
-        self.quart.fill(0.0);
-        for (&(k, p), &d) in qf.pairs.iter().zip(&self.dq_dot) {
-            self.quart[k] += d * e[p];
-            if k != p {
-                self.quart[p] += d * e[k];
-            }
-        }
+        qf.symmetric_times(&self.dq_dot, e, &mut self.quart);
         (gdd, v)
     }
 

@@ -632,6 +632,18 @@ impl QuarticForms {
             *o = e[j] * e[k];
         }
     }
+
+    /// `out_j = Σ_l D_jl e_l` for a symmetric, block-diagonal D given on the packed pairs
+    /// (`d[p]` = D at pair p), into `out` (length n).
+    pub fn symmetric_times(&self, d: &[f64], e: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        for (&(j, l), &x) in self.pairs.iter().zip(d) {
+            out[j] += x * e[l];
+            if j != l {
+                out[l] += x * e[j];
+            }
+        }
+    }
 }
 
 /// Row-by-vector products `out_r = Σ_p a[r·P + p] x_p` of a packed matrix of rows of length

@@ -280,3 +280,12 @@ pub fn paper_files_modes(modes: usize) -> Model {
     let _ = std::fs::remove_file(&path);
     model
 }
+
+/// The state of the dynamics benches (`benches/dynamics.rs`, `examples/forward_calls.rs`):
+/// small, distinct coordinates and speeds on every coordinate, and a unit input [N·m, N].
+pub fn bench_state(model: &Model) -> (DVector<f64>, DVector<f64>, DVector<f64>) {
+    let n = model.dof();
+    let q = DVector::from_fn(n, |i, _| 0.01 * ((i * 37 % 11) as f64 - 5.0));
+    let v = DVector::from_fn(n, |i, _| 0.02 * ((i * 17 % 7) as f64 - 3.0));
+    (q, v, DVector::from_element(n, 1.0))
+}
