@@ -39,7 +39,7 @@
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use super::so3;
-use crate::model::modal::{dot, packed_mat_vec};
+use crate::model::modal::packed_mat_vec;
 use crate::model::BeamModes;
 
 /// Configuration-dependent modal sums of one flexible body, written by the position pass.
@@ -76,12 +76,9 @@ pub(crate) struct FlexState {
     c: Vec<f64>,
     /// `quart[k] = ∫ρ (He)_k ėᵀHė` \[kg·m/s²\] of the last [`FlexState::velocity_terms`].
     pub quart: Vec<f64>,
-    /// Packed pair products `e_j e_k` and `Q̂` times them (position pass), the same for the
-    /// modal speeds (velocity pass).
+    /// Packed pair products `e_j e_k` (position pass) and `ė_j ė_k` (velocity pass).
     eps: Vec<f64>,
-    dq: Vec<f64>,
     eps_dot: Vec<f64>,
-    dq_dot: Vec<f64>,
     tau_dot: Vec<f64>,
     /// `e_j d_j` [m] of the last [`FlexState::update`].
     edir: Vec<Vector3<f64>>,
@@ -90,6 +87,10 @@ pub(crate) struct FlexState {
     cor: Vec<Vector3<f64>>,
     /// Scratch: `A ė` \[kg/s\].
     aed: Vec<f64>,
+    /// `B_jk = ∫ρ (He)_j (He)_k` \[kg\] of the last [`FlexState::update`], for the pairs
+    /// [`crate::model::QuarticForms::cross_pairs`], and the scratch of its sums.
+    cross: Vec<f64>,
+    cross_part: Vec<f64>,
 }
 
 impl FlexState {
@@ -120,13 +121,13 @@ impl FlexState {
             c: vec![0.0; n],
             quart: vec![0.0; n],
             eps: vec![0.0; modes.quartic.len()],
-            dq: vec![0.0; modes.quartic.len()],
             eps_dot: vec![0.0; modes.quartic.len()],
-            dq_dot: vec![0.0; modes.quartic.len()],
             tau_dot: vec![0.0; if modes.quartic.is_empty() { 0 } else { n }],
             edir: vec![Vector3::zeros(); n],
             cor: vec![Vector3::zeros(); n],
             aed: vec![0.0; n],
+            cross: vec![0.0; modes.quartic.cross_pairs.len()],
+            cross_part: vec![0.0; modes.quartic.cross_scratch_len()],
         }
     }
 
@@ -148,8 +149,7 @@ impl FlexState {
             self.istar = deformed_inertia(io, pe, dm);
             return;
         }
-        // Second-order (foreshortening) parts.
-        self.r.copy_from(&self.r0);
+        // Second-order (foreshortening) parts (`quartic_sums` writes all of `r`).
         let (gamma0, gamma1) = self.quadratic_sums(modes, e);
         self.cubic_sums(modes, e);
         let q4sum = self.quartic_sums(modes, e);
@@ -242,20 +242,32 @@ impl FlexState {
     fn cubic_sums(&mut self, modes: &BeamModes, e: &[f64]) {
         let n = modes.len();
         let a = self.a.as_mut_slice();
-        self.tau.fill(0.0);
         // T_{j,kl} vanishes for l outside k's block: column k of A is Σ_{l∈b(k)} e_l T_{·,kl}.
+        // Running sums from 0, the first term assigned (no memset call for a few entries).
         let mut t = modes.quartic.cubic_cols.as_slice();
         for (k, col) in a.chunks_exact_mut(n).enumerate() {
-            col.fill(0.0);
-            for &el in &e[modes.blocks[k].clone()] {
+            for (i, &el) in e[modes.blocks[k].clone()].iter().enumerate() {
                 let (tl, rest) = t.split_at(n);
                 t = rest;
-                for (x, &tv) in col.iter_mut().zip(tl) {
-                    *x += tv * el;
+                if i == 0 {
+                    for (x, &tv) in col.iter_mut().zip(tl) {
+                        *x = 0.0 + tv * el;
+                    }
+                } else {
+                    for (x, &tv) in col.iter_mut().zip(tl) {
+                        *x += tv * el;
+                    }
                 }
             }
-            for (tj, &x) in self.tau.iter_mut().zip(col.iter()) {
-                *tj += x * e[k];
+            let ek = e[k];
+            if k == 0 {
+                for (tj, &x) in self.tau.iter_mut().zip(col.iter()) {
+                    *tj = 0.0 + x * ek;
+                }
+            } else {
+                for (tj, &x) in self.tau.iter_mut().zip(col.iter()) {
+                    *tj += x * ek;
+                }
             }
         }
     }
@@ -263,35 +275,22 @@ impl FlexState {
     /// Second order, the quartic parts (packed, [`crate::model::QuarticForms`]): with ε = e⊗e
     /// packed, D = Q̂ε gives D_jl = Σ_km Q_{jl,km} e_k e_m = ∫ρ H_jl u₂ and c_j = Σ_l D_jl e_l =
     /// ∫ρ (He)_j u₂ (filled in `c`); B_jk = Σ_lm Q_{jl,km} e_l e_m = ∫ρ (He)_j (He)_k
-    /// (symmetric) is added to `r`. Returns `Σ_j c_j e_j = ∫ρ u₂²`.
+    /// (symmetric, [`crate::model::QuarticForms::cross_products`]) gives `r = r0 + B` (every
+    /// entry written). Returns `Σ_j c_j e_j = ∫ρ u₂²`.
     #[inline]
     fn quartic_sums(&mut self, modes: &BeamModes, e: &[f64]) -> f64 {
         let n = modes.len();
-        let blocks = &modes.blocks;
         let qf = &modes.quartic;
         qf.products(e, &mut self.eps);
-        packed_mat_vec(&qf.quartic, &self.eps, &mut self.dq);
-        qf.symmetric_times(&self.dq, e, &mut self.c);
+        qf.quartic_times(&self.eps, e, &mut self.c);
         let q4sum: f64 = self.c.iter().zip(e).map(|(c, e)| c * e).sum();
-        let r = self.r.as_mut_slice();
-        // The cross blocks are stored one after the other in (j, k ≥ j) order, row l of
-        // block (j, k) holding Q_{jl,km} for m in k's block: B_jk = Σ_l e_l Σ_m Q_{jl,km} e_m.
-        let mut q = qf.cross.as_slice();
-        for j in 0..n {
-            let bj = blocks[j].clone();
-            for k in j..n {
-                let bk = blocks[k].clone();
-                let ek = &e[bk.clone()];
-                let (qjk, rest) = q.split_at(bj.len() * bk.len());
-                q = rest;
-                let mut b = 0.0;
-                for (row, &el) in qjk.chunks_exact(bk.len()).zip(&e[bj.clone()]) {
-                    b += el * dot(row, ek);
-                }
-                r[j + k * n] += b;
-                if k != j {
-                    r[k + j * n] += b;
-                }
+        qf.cross_products(e, &mut self.cross_part, &mut self.cross);
+        // `cross_pairs` holds every (j, k ≥ j) once: all of r is written.
+        let (r, r0) = (self.r.as_mut_slice(), self.r0.as_slice());
+        for (&(j, k), &b) in qf.cross_pairs.iter().zip(&self.cross) {
+            r[j + k * n] = r0[j + k * n] + b;
+            if k != j {
+                r[k + j * n] = r0[k + j * n] + b;
             }
         }
         q4sum
@@ -374,9 +373,14 @@ impl FlexState {
         for j in 0..n {
             v += modes.directions[j].cross(&ax) * (e[j] * self.tau_dot[j]);
         }
-        packed_mat_vec(&qf.quartic, &self.eps_dot, &mut self.dq_dot);
-        qf.symmetric_times(&self.dq_dot, e, &mut self.quart);
+        qf.quartic_times(&self.eps_dot, e, &mut self.quart);
         (gdd, v)
+    }
+
+    /// The packed products `e_j e_k` ([`crate::model::QuarticForms::products`]) of the last
+    /// [`FlexState::update`] (empty for linear kinematics) [m²].
+    pub fn products(&self) -> &[f64] {
+        &self.eps
     }
 
     /// Second-order part of `∫ρ δ̇ × ψ_k dm` for the modal speeds `ė` of the last
@@ -393,10 +397,16 @@ impl FlexState {
         let n = ed.len();
         let a = self.a.as_slice();
         let a2 = &mut self.aed;
-        a2.fill(0.0);
-        for (col, &edj) in a.chunks_exact(n).zip(ed) {
-            for (x, &akj) in a2.iter_mut().zip(col) {
-                *x += akj * edj;
+        // Running sums from 0, the first term assigned (no memset call).
+        for (j, (col, &edj)) in a.chunks_exact(n).zip(ed).enumerate() {
+            if j == 0 {
+                for (x, &akj) in a2.iter_mut().zip(col) {
+                    *x = 0.0 + akj * edj;
+                }
+            } else {
+                for (x, &akj) in a2.iter_mut().zip(col) {
+                    *x += akj * edj;
+                }
             }
         }
         for (k, col) in a.chunks_exact(n).enumerate() {

@@ -16,6 +16,7 @@ use thiserror::Error;
 
 use flexkane_integrators::linalg::{cholesky_leading_in_place, cholesky_solve_leading};
 
+use super::beam::FlexState;
 use super::composite;
 use super::data::Data;
 use super::rnea::{self, Pass};
@@ -268,9 +269,16 @@ fn compute_bias(model: &Model, data: &mut Data, v: &DVector<f64>) {
 }
 
 /// Add the elastic and dissipative generalized forces `k(q, v)` (positive on the inertia side)
-/// to `out`.
-fn add_elastic(model: &Model, q: &DVector<f64>, v: &DVector<f64>, out: &mut DVector<f64>) {
-    for b in &model.bodies[1..] {
+/// to `out`. `flex` is `Data::flex` after `rnea::positions` at this `q` (its products `e⊗e`
+/// serve the curvature correction).
+fn add_elastic(
+    model: &Model,
+    flex: &[Option<FlexState>],
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    out: &mut DVector<f64>,
+) {
+    for (b, fs) in model.bodies[1..].iter().zip(&flex[1..]) {
         let joint = b.joint.as_ref().expect("non-root body has a joint");
         let d = &joint.drive;
         match (b.motor_coord, d.stiffness, b.joint_coord) {
@@ -298,11 +306,13 @@ fn add_elastic(model: &Model, q: &DVector<f64>, v: &DVector<f64>, out: &mut DVec
                 let s: f64 = col.iter().zip(&e[b]).map(|(kk, x)| kk * x).sum();
                 out[ms + k] += s + modes.damping[(k, k)] * ed[k];
             }
-            // The exact curvature's quartic correction (second-order kinematics only).
-            modes.curvature_correction(
-                &q.as_slice()[ms..ms + mn],
-                &mut out.as_mut_slice()[ms..ms + mn],
-            );
+            // The exact curvature's quartic correction (second-order kinematics only), with the
+            // products e⊗e of the position pass.
+            let out = &mut out.as_mut_slice()[ms..ms + mn];
+            match fs {
+                Some(fs) => modes.curvature_correction_with(fs.products(), e, out),
+                None => modes.curvature_correction(e, out),
+            };
         }
     }
 }
@@ -345,7 +355,7 @@ fn compute_force(
 ) {
     compute_bias(model, data, v);
     data.pass.copy_from(&data.bias);
-    add_elastic(model, q, v, &mut data.pass);
+    add_elastic(model, &data.flex, q, v, &mut data.pass);
     data.force.copy_from(tau);
     data.force -= &data.pass;
 }
@@ -492,7 +502,7 @@ pub fn inverse_dynamics<'a>(
         data.tau[c] += ir * a[c];
     }
     let mut tau = std::mem::take(&mut data.tau);
-    add_elastic(model, q, v, &mut tau);
+    add_elastic(model, &data.flex, q, v, &mut tau);
     data.tau = tau;
     Ok(&data.tau)
 }

@@ -30,7 +30,8 @@ pub use builder::{line_mass_inertia, BodySpec, ModelBuilder};
 pub use coordinates::{CoordKind, CoordinateLayout};
 pub use geometry::{GeometryModel, GeometryObject, GeometryRole, Shape};
 pub use modal::{
-    AxisPoint, BeamKinematics, BeamModes, ModeFunction, ModeShape, QuarticForms, TipLoad,
+    AxisPoint, BeamKinematics, BeamModes, CrossBlock, ModeFunction, ModeShape, QuarticForms,
+    TipLoad,
 };
 pub use scale::{RIGID_STATE_SCALE, STANDARD_GRAVITY};
 

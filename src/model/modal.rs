@@ -513,8 +513,9 @@ pub struct BeamModes {
 /// products `ε_p = e_j e_k` (j ≤ k): `Σ Q_{jk,lm} e_j e_k e_l e_m = εᵀ Q̂ ε` with `Q̂ = P × P`
 /// (P = Σ over directions of n_d(n_d + 1)/2 pairs, against n⁴ entries of the full tensor).
 /// `Q_{jl,km} e_l e_m` with one index of each pair free (the modal mass's quartic part
-/// `∫ρ (He)(He)ᵀ`) has no such packing; it is kept per `(j, k)` as the contiguous
-/// `|b(j)| × |b(k)|` block that multiplies the outer product `e_{b(j)} ⊗ e_{b(k)}`.
+/// `∫ρ (He)(He)ᵀ`) has no such packing; it is kept per pair of direction blocks
+/// ([`CrossBlock`]), the entries `(j, k)` of the pair innermost, so that
+/// [`QuarticForms::cross_products`] forms every `B_jk` of the pair in one sweep.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct QuarticForms {
     /// The packed pairs `(j, k)`, `j ≤ k`, one direction's block after the other.
@@ -531,11 +532,27 @@ pub struct QuarticForms {
     pub cubic_cols: Vec<f64>,
     /// The distinct direction blocks (ranges of modes).
     pub blocks: Vec<std::ops::Range<usize>>,
-    /// `cross[cross_offset[j·n + k] ..][(l − b(j).start)·|b(k)| + m − b(k).start] =
-    /// Q_{jl,km}` for `k ≥ j` [kg/m].
+    /// `Q_{jl,km}` [kg/m] for the pairs `(j, k ≥ j)` of [`QuarticForms::cross_pairs`], by pair of
+    /// direction blocks ([`QuarticForms::cross_blocks`]): for each block pair, for each `l` of
+    /// its rows, for each `m` of its columns, the block pair's entries `(j, k)` (contiguous).
     pub cross: Vec<f64>,
-    /// See `cross`.
-    pub cross_offset: Vec<usize>,
+    /// Every pair `(j, k)`, `j ≤ k`, of modes (`n(n + 1)/2` of them), grouped by the pair of
+    /// direction blocks `(b(j), b(k))` ([`CrossBlock::entries`]).
+    pub cross_pairs: Vec<(usize, usize)>,
+    /// The pairs of direction blocks `(β, γ)`, β not after γ, in the order of `cross`.
+    pub cross_blocks: Vec<CrossBlock>,
+}
+
+/// A pair of direction blocks `(β, γ)` of [`QuarticForms::cross`] (β = γ, or β before γ): the
+/// pairs `(j ∈ β, k ∈ γ, k ≥ j)` and the modes `l ∈ β`, `m ∈ γ` they are summed over.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CrossBlock {
+    /// β: the modes `l` (and `j`).
+    pub rows: std::ops::Range<usize>,
+    /// γ: the modes `m` (and `k`).
+    pub cols: std::ops::Range<usize>,
+    /// Where the block pair's `(j, k)` are in [`QuarticForms::cross_pairs`].
+    pub entries: std::ops::Range<usize>,
 }
 
 impl QuarticForms {
@@ -580,15 +597,27 @@ impl QuarticForms {
             out
         };
         let mut cross = Vec::new();
-        let mut cross_offset = vec![usize::MAX; n * n];
-        for j in 0..n {
-            for k in j..n {
-                cross_offset[j * n + k] = cross.len();
-                for l in blocks[j].clone() {
-                    for m in blocks[k].clone() {
-                        cross.push(q4[((j * n + l) * n + k) * n + m]);
+        let mut cross_pairs = Vec::new();
+        let mut cross_blocks = Vec::new();
+        for (bi, rows) in distinct.iter().enumerate() {
+            for cols in &distinct[bi..] {
+                let start = cross_pairs.len();
+                for j in rows.clone() {
+                    cross_pairs.extend(cols.clone().filter(|&k| k >= j).map(|k| (j, k)));
+                }
+                let entries = start..cross_pairs.len();
+                for l in rows.clone() {
+                    for m in cols.clone() {
+                        for &(j, k) in &cross_pairs[entries.clone()] {
+                            cross.push(q4[((j * n + l) * n + k) * n + m]);
+                        }
                     }
                 }
+                cross_blocks.push(CrossBlock {
+                    rows: rows.clone(),
+                    cols: cols.clone(),
+                    entries,
+                });
             }
         }
         let mut cubic_cols = Vec::with_capacity(n * n * n);
@@ -612,7 +641,8 @@ impl QuarticForms {
             pairs,
             blocks: distinct,
             cross,
-            cross_offset,
+            cross_pairs,
+            cross_blocks,
         }
     }
 
@@ -643,6 +673,71 @@ impl QuarticForms {
                 out[l] += x * e[j];
             }
         }
+    }
+
+    /// `out_j = Σ_l D_jl e_l` with `D = Q̂ ε` (`ε` the packed products of some `ė` or `e`,
+    /// [`QuarticForms::products`]; `D_jl = Σ_km Q_{jl,km} ε_km`) \[kg/m · ε · e\], into `out`
+    /// (length n): [`packed_mat_vec`] of `quartic` then [`QuarticForms::symmetric_times`], in
+    /// one sweep (each `D_p` is used as it is formed, in the same order).
+    pub fn quartic_times(&self, eps: &[f64], e: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        let np = eps.len();
+        for (&(j, l), row) in self.pairs.iter().zip(self.quartic.chunks_exact(np)) {
+            let x = dot(row, eps);
+            out[j] += x * e[l];
+            if j != l {
+                out[l] += x * e[j];
+            }
+        }
+    }
+
+    /// `B_jk = Σ_{l∈b(j), m∈b(k)} Q_{jl,km} e_l e_m = ∫ρ (He)_j (He)_k` \[kg\] for every pair
+    /// `(j, k) = cross_pairs[p]`, into `out[p]` (length `n(n + 1)/2`), each as
+    /// `Σ_l e_l (Σ_m Q_{jl,km} e_m)` (running sums, `l` and `m` ascending); `part` is scratch of
+    /// at least the largest [`CrossBlock`]'s number of entries.
+    pub fn cross_products(&self, e: &[f64], part: &mut [f64], out: &mut [f64]) {
+        let mut q = self.cross.as_slice();
+        for cb in &self.cross_blocks {
+            let acc = &mut out[cb.entries.clone()];
+            let ne = acc.len();
+            let part = &mut part[..ne];
+            for (i, &el) in e[cb.rows.clone()].iter().enumerate() {
+                // part = Σ_m Q_{jl,km} e_m for every entry (j, k), from 0 (not a fill: no
+                // memset call for these few entries).
+                for (im, &em) in e[cb.cols.clone()].iter().enumerate() {
+                    let (qlm, rest) = q.split_at(ne);
+                    q = rest;
+                    if im == 0 {
+                        for (x, &qv) in part.iter_mut().zip(qlm) {
+                            *x = 0.0 + qv * em;
+                        }
+                    } else {
+                        for (x, &qv) in part.iter_mut().zip(qlm) {
+                            *x += qv * em;
+                        }
+                    }
+                }
+                if i == 0 {
+                    for (b, &x) in acc.iter_mut().zip(part.iter()) {
+                        *b = 0.0 + el * x;
+                    }
+                } else {
+                    for (b, &x) in acc.iter_mut().zip(part.iter()) {
+                        *b += el * x;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The largest [`CrossBlock`]'s number of entries (the scratch of
+    /// [`QuarticForms::cross_products`]).
+    pub fn cross_scratch_len(&self) -> usize {
+        self.cross_blocks
+            .iter()
+            .map(|c| c.entries.len())
+            .max()
+            .unwrap_or(0)
     }
 }
 
@@ -682,6 +777,9 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     }
     sum
 }
+
+/// Packed pairs up to which [`BeamModes::curvature_correction`] forms `e⊗e` on the stack.
+const CURVATURE_STACK_PAIRS: usize = 128;
 
 impl BeamModes {
     /// Compute the modal data of a beam (clamped-free shapes, or clamped-mass shapes for `tip`).
@@ -812,17 +910,36 @@ impl BeamModes {
         if !self.is_second_order() {
             return 0.0;
         }
-        // With g = Ĉ ε (packed, [`QuarticForms`]): f_m = 2 Σ_{k∈b(m)} e_k g_(mk) and
-        // V₄ = ½ Σ_{m,k} e_m e_k g_(mk). ε goes on the stack; beyond STACK_PAIRS pairs the
-        // products are formed in the row sums instead.
-        const STACK_PAIRS: usize = 128;
-        let qf = &self.quartic;
-        let np = qf.len();
-        let mut buf = [0.0; STACK_PAIRS];
-        let eps = (np <= STACK_PAIRS).then(|| {
-            qf.products(e, &mut buf[..np]);
+        // ε goes on the stack; beyond CURVATURE_STACK_PAIRS pairs the products are formed in
+        // the row sums instead.
+        let np = self.quartic.len();
+        let mut buf = [0.0; CURVATURE_STACK_PAIRS];
+        let eps = (np <= CURVATURE_STACK_PAIRS).then(|| {
+            self.quartic.products(e, &mut buf[..np]);
             &buf[..np]
         });
+        self.curvature_sums(eps, e, out)
+    }
+
+    /// [`BeamModes::curvature_correction`] with the packed products `eps = e⊗e`
+    /// ([`QuarticForms::products`] of the same `e`) already formed; the same sums in the same
+    /// order (beyond its stack size the products are formed in the row sums there, so `eps` is
+    /// not read).
+    pub(crate) fn curvature_correction_with(&self, eps: &[f64], e: &[f64], out: &mut [f64]) -> f64 {
+        if !self.is_second_order() {
+            return 0.0;
+        }
+        debug_assert_eq!(eps.len(), self.quartic.len());
+        self.curvature_sums((eps.len() <= CURVATURE_STACK_PAIRS).then_some(eps), e, out)
+    }
+
+    /// The sums of [`BeamModes::curvature_correction`] with the products `eps` (or, for `None`,
+    /// formed in the row sums).
+    fn curvature_sums(&self, eps: Option<&[f64]>, e: &[f64], out: &mut [f64]) -> f64 {
+        // With g = Ĉ ε (packed, [`QuarticForms`]): f_m = 2 Σ_{k∈b(m)} e_k g_(mk) and
+        // V₄ = ½ Σ_{m,k} e_m e_k g_(mk).
+        let qf = &self.quartic;
+        let np = qf.len();
         let mut v4 = 0.0;
         for (row, &(j, k)) in qf.curvature.chunks_exact(np).zip(&qf.pairs) {
             let g: f64 = match eps {
@@ -1279,6 +1396,30 @@ mod tests {
                 "{j}: {x} vs {dense}"
             );
         }
+        assert_eq!(qf.cross_pairs.len(), n * (n + 1) / 2);
+        let mut cross = vec![0.0; qf.cross_pairs.len()];
+        qf.cross_products(&e, &mut vec![0.0; qf.cross_scratch_len()], &mut cross);
+        let mut dd = vec![0.0; n];
+        for j in 0..n {
+            // D e by the packed pairs against the dense D_jl = Σ_km Q_{jl,km} e_k e_m.
+            let dense: f64 = (0..n)
+                .map(|l| {
+                    let mut d = 0.0;
+                    for k in 0..n {
+                        for p in 0..n {
+                            d += at(&m.fs_quartic, j, l, k, p) * e[k] * e[p];
+                        }
+                    }
+                    d * e[l]
+                })
+                .sum();
+            qf.symmetric_times(&dq, &e, &mut dd);
+            assert!(
+                (dd[j] - dense).abs() <= 1e-13 * dense.abs().max(1e-30),
+                "D e, {j}: {} vs {dense}",
+                dd[j]
+            );
+        }
         for j in 0..n {
             for k in j..n {
                 let mut dense = 0.0;
@@ -1287,15 +1428,8 @@ mod tests {
                         dense += at(&m.fs_quartic, j, l, k, p) * e[l] * e[p];
                     }
                 }
-                // Row l of block (j, k) times e over k's block, weighted by e_l (as in
-                // `FlexState::update`).
-                let (bj, bk) = (m.blocks[j].clone(), m.blocks[k].clone());
-                let c = &qf.cross[qf.cross_offset[j * n + k]..][..bj.len() * bk.len()];
-                let b: f64 = c
-                    .chunks_exact(bk.len())
-                    .zip(&e[bj])
-                    .map(|(row, el)| el * dot(row, &e[bk.clone()]))
-                    .sum();
+                let p = qf.cross_pairs.iter().position(|&x| x == (j, k)).unwrap();
+                let b = cross[p];
                 assert!(
                     (b - dense).abs() <= 1e-13 * dense.abs().max(1e-30),
                     "({j}, {k}): {b} vs {dense}"
