@@ -236,7 +236,8 @@ fn soft_pendulum_angles_within_2_percent_over_1_s() {
 /// Issue 11's target not reached yet: the soft pendulum's tips over 1 s (2.80 % and 3.04 % of
 /// their peaks over the 1 s with 3 modes per direction; 2.0 % and 2.7 % with 16 on both links: a
 /// floor that grows with the amplitude, see
-/// `soft_pendulum_at_small_amplitude_converges_to_the_chain`). Run with
+/// `soft_pendulum_at_small_amplitude_converges_to_the_chain`; `scripts/planar_exact.py` traces it
+/// to the fourth-order foreshortening −⅛∫|w′|⁴, which the kinematics leaves out). Run with
 /// `cargo test --release --test reference_chain -- --ignored` to see where it stands.
 #[test]
 #[ignore = "open: issue 11 target not reached (see the doc comment)"]
