@@ -677,7 +677,7 @@ impl QuarticForms {
 
     /// `out_j = Σ_l D_jl e_l` with `D = Q̂ ε` (`ε` the packed products of some `ė` or `e`,
     /// [`QuarticForms::products`]; `D_jl = Σ_km Q_{jl,km} ε_km`) \[kg/m · ε · e\], into `out`
-    /// (length n): [`packed_mat_vec`] of `quartic` then [`QuarticForms::symmetric_times`], in
+    /// (length n): `packed_mat_vec` of `quartic` then [`QuarticForms::symmetric_times`], in
     /// one sweep (each `D_p` is used as it is formed, in the same order).
     pub fn quartic_times(&self, eps: &[f64], e: &[f64], out: &mut [f64]) {
         out.fill(0.0);
