@@ -39,7 +39,7 @@
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use super::so3;
-use crate::model::modal::packed_mat_vec;
+use crate::model::modal::{axpy, packed_mat_vec};
 use crate::model::BeamModes;
 
 /// Configuration-dependent modal sums of one flexible body, written by the position pass.
@@ -249,26 +249,9 @@ impl FlexState {
             for (i, &el) in e[modes.blocks[k].clone()].iter().enumerate() {
                 let (tl, rest) = t.split_at(n);
                 t = rest;
-                if i == 0 {
-                    for (x, &tv) in col.iter_mut().zip(tl) {
-                        *x = 0.0 + tv * el;
-                    }
-                } else {
-                    for (x, &tv) in col.iter_mut().zip(tl) {
-                        *x += tv * el;
-                    }
-                }
+                axpy(col, el, tl, i == 0);
             }
-            let ek = e[k];
-            if k == 0 {
-                for (tj, &x) in self.tau.iter_mut().zip(col.iter()) {
-                    *tj = 0.0 + x * ek;
-                }
-            } else {
-                for (tj, &x) in self.tau.iter_mut().zip(col.iter()) {
-                    *tj += x * ek;
-                }
-            }
+            axpy(&mut self.tau, e[k], col, k == 0);
         }
     }
 
@@ -399,15 +382,7 @@ impl FlexState {
         let a2 = &mut self.aed;
         // Running sums from 0, the first term assigned (no memset call).
         for (j, (col, &edj)) in a.chunks_exact(n).zip(ed).enumerate() {
-            if j == 0 {
-                for (x, &akj) in a2.iter_mut().zip(col) {
-                    *x = 0.0 + akj * edj;
-                }
-            } else {
-                for (x, &akj) in a2.iter_mut().zip(col) {
-                    *x += akj * edj;
-                }
-            }
+            axpy(a2, edj, col, j == 0);
         }
         for (k, col) in a.chunks_exact(n).enumerate() {
             let mut a1 = Vector3::zeros();

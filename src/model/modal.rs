@@ -702,30 +702,13 @@ impl QuarticForms {
             let ne = acc.len();
             let part = &mut part[..ne];
             for (i, &el) in e[cb.rows.clone()].iter().enumerate() {
-                // part = Σ_m Q_{jl,km} e_m for every entry (j, k), from 0 (not a fill: no
-                // memset call for these few entries).
+                // part = Σ_m Q_{jl,km} e_m for every entry (j, k), then acc += e_l part.
                 for (im, &em) in e[cb.cols.clone()].iter().enumerate() {
                     let (qlm, rest) = q.split_at(ne);
                     q = rest;
-                    if im == 0 {
-                        for (x, &qv) in part.iter_mut().zip(qlm) {
-                            *x = 0.0 + qv * em;
-                        }
-                    } else {
-                        for (x, &qv) in part.iter_mut().zip(qlm) {
-                            *x += qv * em;
-                        }
-                    }
+                    axpy(part, em, qlm, im == 0);
                 }
-                if i == 0 {
-                    for (b, &x) in acc.iter_mut().zip(part.iter()) {
-                        *b = 0.0 + el * x;
-                    }
-                } else {
-                    for (b, &x) in acc.iter_mut().zip(part.iter()) {
-                        *b += el * x;
-                    }
-                }
+                axpy(acc, el, part, i == 0);
             }
         }
     }
@@ -747,6 +730,22 @@ pub(crate) fn packed_mat_vec(a: &[f64], x: &[f64], out: &mut [f64]) {
     let np = x.len();
     for (o, row) in out.iter_mut().zip(a.chunks_exact(np)) {
         *o = dot(row, x);
+    }
+}
+
+/// `y += a x` over the shorter of the two slices, or for `first` the running sum's first term
+/// `y = 0 + a x` (the same values as zeroing `y` first, without the memset call a fill of a few
+/// entries compiles to).
+#[inline(always)]
+pub(crate) fn axpy(y: &mut [f64], a: f64, x: &[f64], first: bool) {
+    if first {
+        for (yi, &xi) in y.iter_mut().zip(x) {
+            *yi = 0.0 + xi * a;
+        }
+    } else {
+        for (yi, &xi) in y.iter_mut().zip(x) {
+            *yi += xi * a;
+        }
     }
 }
 
