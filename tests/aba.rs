@@ -88,9 +88,17 @@ fn state(model: &Model, rng: &mut Lcg) -> (DVector<f64>, DVector<f64>, DVector<f
         }
         let (ms, mn) = b.mode_coords;
         let l = b.beam.as_ref().map_or(1.0, |beam| beam.length);
+        // Up to 3 % of the length in the first mode of each direction, less in the higher ones
+        // (as ω₁/ω_k, the way a static deflection's modal content falls): every slope stays
+        // well below the right angle where the exact kinematics ends, even with 16 modes.
+        let freq = b.modes.as_ref().map(|m| m.frequencies.clone());
         for k in ms..ms + mn {
-            q[k] *= 0.03 * l;
-            v[k] *= 0.3 * l;
+            let fall = freq.as_ref().map_or(1.0, |f| {
+                let first = f.iter().cloned().fold(f64::INFINITY, f64::min);
+                first / f[k - ms]
+            });
+            q[k] *= 0.03 * l * fall;
+            v[k] *= 0.3 * l * fall;
         }
     }
     (q, v, tau)

@@ -42,7 +42,15 @@ fn no_allocation_per_dynamics_evaluation_or_integrator_step() {
     );
     for model in [&paper, &ur5] {
         let n = model.dof();
-        let q = DVector::from_fn(n, |i, _| 0.1 * (i as f64 + 1.0).sin());
+        let mut q = DVector::from_fn(n, |i, _| 0.1 * (i as f64 + 1.0).sin());
+        // Modal coordinates of 1 cm at most (slopes well below the exact kinematics' limit on
+        // the UR5's 0.4 m links).
+        for b in &model.bodies {
+            let (ms, mn) = b.mode_coords;
+            for k in ms..ms + mn {
+                q[k] *= 0.1;
+            }
+        }
         let v = DVector::from_fn(n, |i, _| 0.2 * (i as f64 + 2.0).cos());
         let tau = DVector::from_fn(n, |i, _| 5.0 * (i as f64).cos());
         let mut data = Data::new(model);

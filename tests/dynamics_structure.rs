@@ -114,7 +114,16 @@ fn energy_is_conserved_without_damping_torque_or_stiffening() {
         mixed_tree()
     };
     let mut rng = Lcg(3);
-    let (q0, v0) = random_state(&model, &mut rng);
+    let (mut q0, mut v0) = random_state(&model, &mut rng);
+    // Drive springs deflected by a few hundredths of a radian (random motor angles would wind
+    // the soft wrist spring by up to 2 rad and whip the links past a right angle, where the
+    // exact beam kinematics ends).
+    for b in &model.bodies[1..] {
+        if let (Some(jc), Some(mc)) = (b.joint_coord, b.motor_coord) {
+            q0[mc] = q0[jc] + 0.02 * rng.next();
+            v0[mc] = v0[jc] + 0.2 * rng.next();
+        }
+    }
     let tau = DVector::zeros(model.dof());
     let mut data = Data::new(&model);
     let e0 = kane::energy(&model, &mut data, &q0, &v0).unwrap().total;

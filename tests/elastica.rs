@@ -100,6 +100,19 @@ fn static_tip(model: &Model) -> (f64, f64) {
     let mut data = Data::new(model);
     let zero = DVector::zeros(n);
     let mut q = DVector::zeros(n);
+    let beam = model.bodies[1]
+        .modes
+        .as_ref()
+        .expect("the cantilever is flexible");
+    let shape_peak: Vec<f64> = beam
+        .shapes
+        .iter()
+        .map(|s| {
+            (0..=200)
+                .map(|i| s.eval(beam.length * i as f64 / 200.0).0.abs())
+                .fold(1.0, f64::max)
+        })
+        .collect();
     let residual = |data: &mut Data, q: &DVector<f64>| -> DVector<f64> {
         let f = kane::generalized_forces(model, data, q, &zero, &zero).unwrap();
         DVector::from_iterator(modes.len(), modes.iter().map(|&i| f[i]))
@@ -111,7 +124,9 @@ fn static_tip(model: &Model) -> (f64, f64) {
         }
         let mut jac = DMatrix::zeros(modes.len(), modes.len());
         for (b, &j) in modes.iter().enumerate() {
-            let h = 1e-7;
+            // A step of 1e-7 in the largest deflection the mode causes (the clamped-mass shapes
+            // of a nearly massless beam under its tip load reach ~1e6 inside for a unit tip).
+            let h = 1e-7 / shape_peak[b];
             let mut qp = q.clone();
             qp[j] += h;
             let rp = residual(&mut data, &qp);

@@ -216,12 +216,12 @@ fn inline_and_yaml_forms_give_identical_models() {
         (Some(1000.0), 100.0, 1e-4)
     );
     // Beam defaults: axis from the link origin to the elbow origin (1, 0, 0), L = 1 m,
-    // mass_per_length = 2 kg / 1 m, second-order kinematics, clamped-mass modes built for the
+    // mass_per_length = 2 kg / 1 m, exact kinematics, clamped-mass modes built for the
     // outboard link (1 kg) lumped at the tip.
     let beam = m.bodies[1].beam.as_ref().unwrap();
     assert_eq!((beam.length, beam.mass_per_length), (1.0, 2.0));
     assert_eq!((beam.modes_y, beam.modes_z), (2, 1));
-    assert_eq!(beam.kinematics, BeamKinematics::SecondOrder);
+    assert_eq!(beam.kinematics, BeamKinematics::Exact);
     assert_eq!(beam.mode_shape, ModeShape::ClampedMass);
     assert_relative_eq!(beam.rotation.matrix(), &Matrix3::identity(), epsilon = 0.0);
     let modes = m.bodies[1].modes.as_ref().unwrap();
@@ -724,7 +724,7 @@ fn check_json_has_the_documented_keys() {
     let f = &v["flexible_links"][0];
     assert_eq!(f["name"], "upper");
     let hz = f["frequencies_hz"][0].as_f64().unwrap();
-    assert_eq!(f["kinematics"], "second-order");
+    assert_eq!(f["kinematics"], "exact");
     let j_tip = load(&data("two_link.urdf"), None).model.bodies[1]
         .modes
         .as_ref()
@@ -878,7 +878,7 @@ fn kinematics_key_inline_yaml_and_errors() {
     assert_eq!(errs[0].line, Some(4), "{e}");
     assert!(
         errs[0].message.contains("unknown beam kinematics")
-            && errs[0].message.contains("second-order, linear"),
+            && errs[0].message.contains("second-order, exact, linear"),
         "{e}"
     );
     let global = write_tmp("kin_global.yaml", "kinematics: linear\n");
@@ -896,9 +896,9 @@ fn kinematics_key_inline_yaml_and_errors() {
     );
     let r = load(&data("two_link.urdf"), Some(&warn));
     assert!(
-        r.warnings.iter().any(|w| w
-            .to_string()
-            .contains("no effect with second-order kinematics")),
+        r.warnings
+            .iter()
+            .any(|w| w.to_string().contains("no effect with exact kinematics")),
         "{:?}",
         r.warnings
     );

@@ -1,4 +1,4 @@
-//! flexkane with its default modelling (second-order beam kinematics, clamped-mass modes built
+//! flexkane with its default modelling (exact inextensible beam kinematics, clamped-mass modes built
 //! for what each link carries, ≤ 3 modes per direction) against a geometrically exact reference:
 //! the rigid-finite-element chain of `scripts/reference_chain.py` (MuJoCo; S, 2S, 4S segments,
 //! Richardson-extrapolated at the observed order), whose numbers are committed in
@@ -233,15 +233,14 @@ fn soft_pendulum_angles_within_2_percent_over_1_s() {
     );
 }
 
-/// Issue 11's target not reached yet: the soft pendulum's tips over 1 s (2.80 % and 3.04 % of
-/// their peaks over the 1 s with 3 modes per direction; 2.0 % and 2.7 % with 16 on both links: a
-/// floor that grows with the amplitude, see
-/// `soft_pendulum_at_small_amplitude_converges_to_the_chain`; `scripts/planar_exact.py` traces it
-/// to the fourth-order foreshortening −⅛∫|w′|⁴, which the kinematics leaves out). Run with
-/// `cargo test --release --test reference_chain -- --ignored` to see where it stands.
+/// The soft pendulum's tips over 1 s with the defaults (3 modes per direction): 1.79 / 1.29 %
+/// of their peaks (the reference's own error 0.08 / 0.10 %). With the second-order kinematics
+/// they were 2.80 / 3.04 %, and no number of modes brought them under 2 % (16 modes: 2.0 /
+/// 2.7 %): the missing part was the foreshortening beyond second order (−⅛∫|w′|⁴ and on), which
+/// the exact kinematics carries (`scripts/planar_exact.py` predicted 1.89 / 1.33 % for the
+/// fourth-order field with these shapes).
 #[test]
-#[ignore = "open: issue 11 target not reached (see the doc comment)"]
-fn open_target_pendulum_tips() {
+fn soft_pendulum_tips_within_2_percent_over_1_s() {
     check(
         "soft_pendulum",
         &pendulum("pendulum_tips"),

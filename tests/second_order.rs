@@ -1,8 +1,11 @@
-//! Second-order (foreshortening) beam kinematics, checked against its definition.
+//! The foreshortening beam kinematics (exact, the default, and second order), checked against
+//! their definitions.
 //!
 //! Invariant: a point at arc length `x` of a flexible link sits at
-//! `p(x) = o_world + R_world (r(x) + w(x) − ½ a ∫₀ˣ |w′|² dσ)` (inextensible beam to second order),
-//! and everything the link carries hangs at its foreshortened tip. The engine's kinetic energy
+//! `p(x) = o_world + R_world (r(x) + w(x) + a u(x))`, with `u(x) = ∫₀ˣ (√(1 − |w′|²) − 1) dσ`
+//! for the exact inextensible beam and `u(x) = −½ ∫₀ˣ |w′|² dσ` to second order, and everything
+//! the link carries hangs at its foreshortened tip. `u` is integrated here by its own composite
+//! rule on `[0, x]` (not the engine's run-time rule). The engine's kinetic energy
 //! `½ vᵀ M(q) v` and gravitational potential must then equal, by brute force, `½∫ρ|ṗ|² dx` and
 //! `−∫ρ g·p dx` over the beams (ṗ by central differences of the point positions along the motion,
 //! the integral by Gauss quadrature) plus the rigid bodies' own energies: an independent
@@ -59,12 +62,50 @@ fn points(model: &Model, data: &mut Data, q: &DVector<f64>) -> Vec<Vec<Vector3<f
             let kb = &data.bodies[i];
             xs.iter()
                 .map(|&x| {
-                    let local = modes.origin + modes.axis * x + modes.displacement(x, e);
+                    let local = modes.origin + modes.axis * x + field(modes, x, e);
                     kb.pos_world + kb.rot_world * local
                 })
                 .collect()
         })
         .collect()
+}
+
+/// The displacement of the neutral-axis point at `x` by the kinematics' definition: the
+/// transverse `Σ φ_k d_k e_k` and the axial `u(x)`, integrated on `[0, x]` by a composite rule
+/// of its own.
+fn field(modes: &BeamModes, x: f64, e: &[f64]) -> Vector3<f64> {
+    let mut d = Vector3::zeros();
+    for ((s, dir), ek) in modes.shapes.iter().zip(&modes.directions).zip(e) {
+        d += dir * (s.eval(x).0 * ek);
+    }
+    if x <= 0.0 || modes.kinematics == BeamKinematics::Linear {
+        return d;
+    }
+    let (xs, ws) = composite_rule(x, 8, 16);
+    let mut u = 0.0;
+    for (&s, w) in xs.iter().zip(&ws) {
+        let mut slope = Vector3::zeros();
+        for ((f, dir), ek) in modes.shapes.iter().zip(&modes.directions).zip(e) {
+            slope += dir * (f.eval(s).1 * ek);
+        }
+        let s2 = slope.norm_squared();
+        u += w * match modes.kinematics {
+            BeamKinematics::Exact => (1.0 - s2).sqrt() - 1.0,
+            _ => -0.5 * s2,
+        };
+    }
+    d + modes.axis * u
+}
+
+/// The chain with every flexible link on `kinematics`.
+fn with_kinematics(mut model: Model, kinematics: BeamKinematics) -> Model {
+    for b in model.bodies.iter_mut() {
+        if let (Some(beam), Some(modes)) = (b.beam.as_mut(), b.modes.as_mut()) {
+            beam.kinematics = kinematics;
+            *modes = BeamModes::new(beam, modes.tip);
+        }
+    }
+    model
 }
 
 /// Brute-force kinetic and gravitational energy at (q, v).
@@ -130,15 +171,35 @@ fn large_state(model: &Model, seed: u64) -> (DVector<f64>, DVector<f64>) {
 
 #[test]
 fn energies_equal_the_beam_integrals_of_the_foreshortened_field() {
-    let model = chain();
-    let mut data = Data::new(&model);
-    for seed in [1, 2, 3] {
-        let (q, v) = large_state(&model, seed);
-        let e = kane::energy(&model, &mut data, &q, &v).unwrap();
-        let (kin, pot) = brute_energy(&model, &q, &v);
-        assert_relative_eq!(e.kinetic, kin, max_relative = 1e-8);
-        assert_relative_eq!(e.gravity, pot, max_relative = 1e-10, epsilon = 1e-10);
+    for kinematics in [BeamKinematics::Exact, BeamKinematics::SecondOrder] {
+        let model = with_kinematics(chain(), kinematics);
+        let mut data = Data::new(&model);
+        for seed in [1, 2, 3] {
+            let (q, v) = large_state(&model, seed);
+            let e = kane::energy(&model, &mut data, &q, &v).unwrap();
+            let (kin, pot) = brute_energy(&model, &q, &v);
+            assert_relative_eq!(e.kinetic, kin, max_relative = 1e-8);
+            assert_relative_eq!(e.gravity, pot, max_relative = 1e-10, epsilon = 1e-10);
+        }
     }
+}
+
+#[test]
+fn exact_and_second_order_fields_differ_by_the_higher_orders() {
+    // The exact kinematics is not the second-order one at these deflections: the second-order
+    // model's kinetic energy differs from the brute-force integral of the exact field by 1.5e-5
+    // relative here, 1500 times the tolerance above (so the test above tells the two apart).
+    let exact = chain();
+    let second = with_kinematics(chain(), BeamKinematics::SecondOrder);
+    let (q, v) = large_state(&exact, 1);
+    let mut data = Data::new(&second);
+    let e = kane::energy(&second, &mut data, &q, &v).unwrap();
+    let (kin, _) = brute_energy(&exact, &q, &v);
+    assert!(
+        ((e.kinetic - kin) / kin).abs() > 1e-6,
+        "second order {} vs exact field {kin}",
+        e.kinetic
+    );
 }
 
 #[test]

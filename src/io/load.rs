@@ -492,7 +492,7 @@ impl Flex {
         let global_kinematics = ff
             .and_then(|f| f.kinematics.as_ref())
             .or(xr.kinematics.as_ref())
-            .map_or(BeamKinematics::SecondOrder, |k| k.value);
+            .map_or(BeamKinematics::Exact, |k| k.value);
         let gravity = ff
             .and_then(|f| f.gravity.as_ref())
             .or(xr.gravity.as_ref())
@@ -884,8 +884,8 @@ fn beam_for(
         .kinematics
         .as_ref()
         .map_or(global_kinematics, |k| k.value);
-    if kinematics == BeamKinematics::SecondOrder {
-        ok &= check_second_order(lf, (modes_y, modes_z), &entry, sink);
+    if kinematics != BeamKinematics::Linear {
+        ok &= check_second_order(lf, kinematics, (modes_y, modes_z), &entry, sink);
     }
     if !ok {
         return None;
@@ -1060,11 +1060,12 @@ fn beam_mass_per_length(
     }
 }
 
-/// Checks of a beam with second-order kinematics: a `geometric_stiffening` key is a warning
-/// (no effect), more than [`MAX_SECOND_ORDER_MODES`] modes in a direction an error; false when
-/// an error was reported.
+/// Checks of a beam with second-order or exact kinematics: a `geometric_stiffening` key is a
+/// warning (no effect), more than [`MAX_SECOND_ORDER_MODES`] modes in a direction an error; false
+/// when an error was reported.
 fn check_second_order(
     lf: &LinkFlex,
+    kinematics: BeamKinematics,
     (modes_y, modes_z): (usize, usize),
     entry: &Loc,
     sink: &mut Sink,
@@ -1072,7 +1073,7 @@ fn check_second_order(
     if let Some(g) = &lf.geometric_stiffening {
         sink.warn(
             &g.loc,
-            "has no effect with second-order kinematics (the geometric stiffness is part of the kinematics): set kinematics: linear to use the add-on term",
+            format!("has no effect with {} kinematics (the geometric stiffness is part of the kinematics): set kinematics: linear to use the add-on term", kinematics.name()),
         );
     }
     let mut ok = true;
@@ -1081,7 +1082,7 @@ fn check_second_order(
             let loc = mloc.as_ref().map_or(entry, |m| &m.loc);
             sink.error(
                 loc,
-                format!("{n} modes in {dir} with second-order kinematics: at most {MAX_SECOND_ORDER_MODES} per direction (its quartic modal integrals grow as n⁴); use fewer modes or kinematics: linear"),
+                format!("{n} modes in {dir} with {} kinematics: at most {MAX_SECOND_ORDER_MODES} per direction (its quartic modal integrals grow as n⁴); use fewer modes or kinematics: linear", kinematics.name()),
             );
             ok = false;
         }

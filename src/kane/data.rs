@@ -4,7 +4,7 @@
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 use super::beam::FlexState;
-use crate::model::Model;
+use crate::model::{AxialRow, Model};
 
 /// Per-body quantities of the last kinematics pass. Frames: "parent" is the parent body frame,
 /// "body" this body's frame.
@@ -84,6 +84,11 @@ pub struct Data {
     pub(crate) rigid: Vec<(f64, Vector3<f64>, Matrix3<f64>)>,
     /// Per body with a flexible parent: `H(x_a) = ∫_0^{x_a} φ_j' φ_k' dx` of the parent's modes.
     pub(crate) geo_attach: Vec<Option<DMatrix<f64>>>,
+    /// Per body on a parent with the exact kinematics: the weights of `∫₀^{x_a}` on the
+    /// parent's [`crate::model::AxialRule`].
+    pub(crate) axial_attach: Vec<Option<AxialRow>>,
+    /// Scratch: the exact attachment's `∂u(x_a)/∂e_k` (the most modes of any body).
+    pub(crate) axial_partials: Vec<f64>,
     /// Per flexible body: its configuration-dependent modal sums (position pass).
     pub(crate) flex: Vec<Option<FlexState>>,
     /// Per body: partial velocity of its joint origin with respect to each parent mode, parent
@@ -131,6 +136,21 @@ impl Data {
                 Some(modes.geo_unit_to(b.attachment_x))
             })
             .collect();
+        let axial_attach = model
+            .bodies
+            .iter()
+            .map(|b| {
+                let parent = b.parent?;
+                let modes = model.bodies[parent].modes.as_ref()?;
+                modes.is_exact().then(|| modes.axial.row(b.attachment_x))
+            })
+            .collect();
+        let most_modes = model
+            .bodies
+            .iter()
+            .map(|b| b.mode_coords.1)
+            .max()
+            .unwrap_or(0);
         let flex = model
             .bodies
             .iter()
@@ -202,6 +222,8 @@ impl Data {
             unit: DVector::zeros(n),
             rigid,
             geo_attach,
+            axial_attach,
+            axial_partials: vec![0.0; most_modes],
         }
     }
 

@@ -44,8 +44,8 @@ pub(crate) fn positions(model: &Model, data: &mut Data, q: &DVector<f64>) {
         }
         // On a second-order parent the cross-section turns by the tangent angle asin(|w′|) (an
         // inextensible beam's |w′| is the sine of its slope) to third order, not by |w′|.
-        if second_order(model, parent).is_some() {
-            let (f, g, h) = beam::tangent_angle(phi_a.norm());
+        if let Some(pm) = second_order(model, parent) {
+            let (f, g, h) = beam::tangent_angle(phi_a.norm(), pm.is_exact());
             for (k, (_, rk)) in body.attachment.iter().enumerate().take(pn) {
                 data.att_rot[i][k] = rk * f + phi_a * (g * phi_a.dot(rk));
             }
@@ -55,6 +55,20 @@ pub(crate) fn positions(model: &Model, data: &mut Data, q: &DVector<f64>) {
         // Foreshortening of the attachment point on a second-order parent: −½ a eᵀH(x_a)e, and
         // the attachment's partial velocities d_k − a (H(x_a) e)_k.
         match (second_order(model, parent), data.geo_attach[i].as_ref()) {
+            (Some(pm), _) if pm.is_exact() => {
+                // The exact axial field u(x_a) and its partials U_k, from the parent's nodes.
+                let (Some(fs), Some(row)) = (data.flex[parent].as_ref(), &data.axial_attach[i])
+                else {
+                    unreachable!("an exact parent has its sums and the attachment its row")
+                };
+                let part = &mut data.axial_partials[..pn];
+                let u = fs.axial_at(pm, row, part);
+                for ((att, (dk, _)), uk) in data.att[i].iter_mut().zip(&body.attachment).zip(&*part)
+                {
+                    *att = dk + pm.axis * *uk;
+                }
+                d_a += pm.axis * u;
+            }
             (Some(pm), Some(h)) => {
                 let mut u2 = 0.0;
                 for k in 0..pn {
@@ -204,7 +218,17 @@ fn outward(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector<f64>, o
             let pr = pl.dot(&rho_d);
             phidd += rho_d * (2.0 * g * pr) + pl * (g * rho_d.norm_squared() + h * pr * pr);
         }
-        if let (Some(pm), Some(h)) = (second_order(model, parent), data.geo_attach[i].as_ref()) {
+        if let (Some(pm), Some(fs), Some(row)) = (
+            second_order(model, parent).filter(|m| m.is_exact()),
+            data.flex[parent].as_ref(),
+            data.axial_attach[i].as_ref(),
+        ) {
+            // The exact axial field's acceleration at ë = 0 at the attachment (the parent's
+            // node velocities were made at its own turn of this loop).
+            ddd += pm.axis * fs.axial_acceleration_at(row);
+        } else if let (Some(pm), Some(h)) =
+            (second_order(model, parent), data.geo_attach[i].as_ref())
+        {
             // −a ėᵀH(x_a)ė: the attachment's foreshortening acceleration.
             let mut q2 = 0.0;
             for k in 0..pn {
@@ -261,6 +285,15 @@ fn outward(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector<f64>, o
         if joint.kind.is_rotational() {
             b.omega += s * td;
             b.alpha += big_omega.cross(&(s * td)) + s * tdd;
+        }
+        // The exact kinematics' node velocities of this body, for its children's attachments
+        // (later in this loop) and its own inertia forces (inward).
+        if let (Some(modes), Some(fs)) = (
+            body.modes.as_ref().filter(|m| m.is_exact()),
+            data.flex[i].as_mut(),
+        ) {
+            let (ms, mn) = body.mode_coords;
+            fs.node_velocities(modes, &v.as_slice()[ms..ms + mn]);
         }
     }
 }

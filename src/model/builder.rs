@@ -450,7 +450,7 @@ impl Beam {
             tip_inertia: None,
             damping_ratio: 0.0,
             geometric_stiffening: true,
-            kinematics: super::BeamKinematics::SecondOrder,
+            kinematics: super::BeamKinematics::Exact,
         }
     }
 

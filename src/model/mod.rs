@@ -20,12 +20,14 @@
 //! See [`CoordinateLayout`]: motor coordinates first, then joint coordinates in tree order, then
 //! modal coordinates body by body (the paper's eqs. 7–9).
 
+pub mod axial;
 mod builder;
 mod coordinates;
 pub mod geometry;
 pub mod modal;
 mod scale;
 
+pub use axial::{AxialRow, AxialRule};
 pub use builder::{line_mass_inertia, BodySpec, ModelBuilder};
 pub use coordinates::{CoordKind, CoordinateLayout};
 pub use geometry::{GeometryModel, GeometryObject, GeometryRole, Shape};

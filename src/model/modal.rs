@@ -16,6 +16,7 @@
 use nalgebra::{DMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::axial::{AxialRow, AxialRule};
 use super::Beam;
 
 /// Family of assumed-mode shape functions.
@@ -64,30 +65,39 @@ pub enum BeamKinematics {
     /// bending direction). Everything the link carries attaches at the foreshortened point. The
     /// geometric (motion-induced) stiffness follows from this kinematics, with a potential: energy
     /// is conserved with it.
-    #[default]
     SecondOrder,
+    /// Inextensible Euler–Bernoulli beam, exactly: the point at arc length `s` moves along the
+    /// axis by `u(s) = ∫₀ˢ (√(1 − |w′|²) − 1) dσ` (all orders of the foreshortening), and the
+    /// cross-section a body attaches to turns by the tangent angle `asin |w′|`. Evaluated on the
+    /// run-time Gauss rule of [`super::axial`]; the curvature's correction and the twist are
+    /// those of `SecondOrder`. Valid while every slope stays below a right angle to the axis
+    /// (`|w′| < 1`; beyond it the dynamics returns NaN and the run stops). The default.
+    #[default]
+    Exact,
     /// The paper's linear kinematics (eq. 6): points move transversely only. Geometric stiffening
     /// is then an optional add-on term (`geometric_stiffening`) without a potential.
     Linear,
 }
 
 impl BeamKinematics {
-    /// Parse the YAML / URDF spelling (`second-order`, `linear`).
+    /// Parse the YAML / URDF spelling (`second-order`, `exact`, `linear`).
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "second-order" => Some(BeamKinematics::SecondOrder),
+            "exact" => Some(BeamKinematics::Exact),
             "linear" => Some(BeamKinematics::Linear),
             _ => None,
         }
     }
 
     /// The accepted spellings, for error messages.
-    pub const NAMES: &'static [&'static str] = &["second-order", "linear"];
+    pub const NAMES: &'static [&'static str] = &["second-order", "exact", "linear"];
 
     /// The spelling of this value.
     pub fn name(self) -> &'static str {
         match self {
             BeamKinematics::SecondOrder => "second-order",
+            BeamKinematics::Exact => "exact",
             BeamKinematics::Linear => "linear",
         }
     }
@@ -372,6 +382,14 @@ impl ClampedFreeMode {
     }
 }
 
+/// Panels of the exact kinematics' run-time rule ([`AxialRule`]) for a beam of length `length`
+/// whose highest mode has wavenumber `beta_max` [1/m]: panels of at most 4/β_max, at least two
+/// (16 nodes up to three modes per direction; `u` within about 1e-6 of its tip value inside a
+/// panel and 1e-10 at the panel ends, test `exact_rule_matches_a_fine_quadrature_of_the_exact_integrand`).
+pub(crate) fn axial_panels(beta_max: f64, length: f64) -> usize {
+    ((beta_max * length / 4.0).ceil() as usize).max(2)
+}
+
 /// Gauss–Legendre nodes and weights on [−1, 1] (Newton on the Legendre recurrence).
 pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut x = vec![0.0; n];
@@ -428,6 +446,8 @@ pub struct AxisPoint {
     pub slopes: Vec<f64>,
     /// `H(x) = ∫₀ˣ φ′φ′ᵀ (d_j·d_k) dσ` [1/m] (empty for linear kinematics).
     pub h: DMatrix<f64>,
+    /// The exact kinematics' weights of `∫₀ˣ` on the beam's [`AxialRule`] (default otherwise).
+    pub row: AxialRow,
 }
 
 /// Precomputed modal data of one flexible link, in its body frame.
@@ -503,6 +523,8 @@ pub struct BeamModes {
     pub fs_curvature: Vec<f64>,
     /// The quartic tensors packed for evaluation ([`QuarticForms`]; empty for `Linear`).
     pub quartic: QuarticForms,
+    /// The run-time rule of the exact kinematics ([`AxialRule`]; empty unless `Exact`).
+    pub axial: AxialRule,
 }
 
 /// `Q = fs_quartic`, `C = fs_curvature` and `T = fs_cubic` repacked by their symmetries for the per-evaluation
@@ -857,7 +879,7 @@ impl BeamModes {
         let ny = beam.modes_y.min(n);
         let blocks: Vec<std::ops::Range<usize>> =
             (0..n).map(|k| if k < ny { 0..ny } else { ny..n }).collect();
-        let second = beam.kinematics == BeamKinematics::SecondOrder && n > 0;
+        let second = beam.kinematics != BeamKinematics::Linear && n > 0;
         let fs = if second {
             second_order_integrals(&shapes, &blocks, &eis, rho, l, panels)
         } else {
@@ -874,7 +896,13 @@ impl BeamModes {
             damping[(k, k)] = 2.0 * beam.damping_ratio * frequencies[k] * mass[(k, k)];
         }
         let quartic = QuarticForms::new(n, &blocks, &fs.2, &fs.3, &fs.4);
+        let axial = if beam.kinematics == BeamKinematics::Exact && n > 0 {
+            AxialRule::new(&shapes, l, axial_panels(beta_max, l))
+        } else {
+            AxialRule::default()
+        };
         BeamModes {
+            axial,
             shapes,
             directions,
             axis,
@@ -973,9 +1001,15 @@ impl BeamModes {
         composite_rule(x, panels, 16)
     }
 
-    /// True when the beam uses the second-order (foreshortening) kinematics.
+    /// True when the beam's points foreshorten (the second-order or the exact kinematics):
+    /// the curvature correction, the twist and the foreshortened attachments apply.
     pub fn is_second_order(&self) -> bool {
-        self.kinematics == BeamKinematics::SecondOrder && !self.is_empty()
+        self.kinematics != BeamKinematics::Linear && !self.is_empty()
+    }
+
+    /// True when the beam uses the exact inextensible kinematics ([`AxialRule`]).
+    pub fn is_exact(&self) -> bool {
+        self.kinematics == BeamKinematics::Exact && !self.is_empty()
     }
 
     /// Axial displacement of the neutral-axis point at arc length `x` \[m\] for modal coordinates
@@ -988,6 +1022,11 @@ impl BeamModes {
         let x = x.clamp(0.0, self.length);
         if x <= 0.0 {
             return 0.0;
+        }
+        if self.is_exact() {
+            return self
+                .axial
+                .displacement(&self.axial.row(x), &self.directions, e);
         }
         if x >= self.length {
             // H(L) = geo_unit: no quadrature at the tip.
@@ -1136,11 +1175,17 @@ impl BeamModes {
         } else {
             self.geo_unit_to(x)
         };
+        let row = if self.is_exact() {
+            self.axial.row(x)
+        } else {
+            AxialRow::default()
+        };
         AxisPoint {
             x,
             values,
             slopes,
             h,
+            row,
         }
     }
 
@@ -1151,7 +1196,9 @@ impl BeamModes {
         for (k, ek) in e.iter().enumerate() {
             d += self.directions[k] * (p.values[k] * ek);
         }
-        if p.h.nrows() == e.len() {
+        if self.is_exact() {
+            d += self.axis * self.axial.displacement(&p.row, &self.directions, e);
+        } else if p.h.nrows() == e.len() {
             let mut u2 = 0.0;
             for (j, ej) in e.iter().enumerate() {
                 for (k, ek) in e.iter().enumerate() {

@@ -229,10 +229,15 @@ impl StatesWriter {
         for (body, b) in model.flexible_bodies() {
             let (start, count) = b.mode_coords;
             let mut factors = Vec::with_capacity(count);
+            // The transverse tip deflection is linear in the modes (the foreshortening is along
+            // the beam's x): each mode's factor from a small deflection of that mode alone
+            // (small, so that the exact kinematics' slopes stay below a right angle).
+            const PROBE: f64 = 1e-3;
             for c in start..start + count {
-                unit[c] = 1.0;
+                unit[c] = PROBE;
                 if let Some(d) = kane::tip_deflections_of(model, &unit).find(|d| d.body == body) {
-                    factors.push((c, d.displacement_beam.y, d.displacement_beam.z));
+                    let f = d.displacement_beam / PROBE;
+                    factors.push((c, f.y, f.z));
                 }
                 unit[c] = 0.0;
             }

@@ -174,7 +174,9 @@ pub fn random_state(model: &Model, rng: &mut Lcg) -> (DVector<f64>, DVector<f64>
     let mut v = rng.vector(model.dof(), 1.0);
     for (i, k) in model.coordinates.kinds.iter().enumerate() {
         if matches!(k, CoordKind::Mode { .. }) {
-            q[i] *= 0.05;
+            // A few per cent of a link's length: every slope well below the right angle where
+            // the exact kinematics ends.
+            q[i] *= 0.02;
             v[i] *= 0.2;
         }
     }
