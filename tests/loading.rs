@@ -725,6 +725,14 @@ fn check_json_has_the_documented_keys() {
     assert_eq!(f["name"], "upper");
     let hz = f["frequencies_hz"][0].as_f64().unwrap();
     assert_eq!(f["kinematics"], "exact");
+    // The text report names the same kinematics.
+    let text = Command::new(env!("CARGO_BIN_EXE_flexkane"))
+        .arg("check")
+        .arg(data("two_link.urdf"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(text.contains("kinematics exact"), "{text}");
     let j_tip = load(&data("two_link.urdf"), None).model.bodies[1]
         .modes
         .as_ref()

@@ -190,7 +190,7 @@ fn paper_robot_brakes_on_tenth_gravity_within_half_a_percent_over_10_s() {
 
 /// The fall over fall.yaml's 3 s, through the swing under the yaw axis near 1.5 s (tips 15 % of
 /// the link length, the free yaw spinning up to 13 rad): link 1's y and z and link 2's y tips
-/// (0.38, 0.57, 0.62 % of their peaks over the 3 s). It takes both the twist of link 1's
+/// (0.22, 0.65, 0.58 % of their peaks over the 3 s). It takes both the twist of link 1's
 /// cross-sections (it bends in both directions at once) and link 1's modes built for the arm's
 /// inertia averaged over joint 2's angle (issue 11 note). Link 2's z tip is the open target
 /// below.
@@ -205,11 +205,11 @@ fn paper_fall_within_1_percent_over_its_3_s() {
     );
 }
 
-/// Issue 11's target not reached yet: link 2's z tip in the fall is 1.41 % of its peak over the
+/// Issue 11's target not reached yet: link 2's z tip in the fall is 1.12 % of its peak over the
 /// 3 s (0.19 m; the reference's own error 0.45 %). It is converged in the modes (4, 6, 8 per
-/// direction: 1.36, 1.27, 1.28 %), so what remains is the model, as for the soft pendulum's tips.
-/// (Normalized by the peak over 10 s, 0.40 m, where the reference is no longer converged, it
-/// read 0.68 %.) Run with `cargo test --release --test reference_chain -- --ignored`.
+/// direction: 1.13, 1.10, 1.07 %) and the beam's axial kinematics is exact, so what remains is
+/// elsewhere (with the second-order kinematics it was 1.41 %). Run with
+/// `cargo test --release --test reference_chain -- --ignored`.
 #[test]
 #[ignore = "open: issue 11 target not reached (see the doc comment)"]
 fn open_target_fall_link2_z() {

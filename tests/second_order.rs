@@ -417,3 +417,28 @@ fn what_a_link_carries_turns_with_a_cross_section_carried_without_twist() {
         );
     }
 }
+
+#[test]
+fn a_link_bent_past_a_right_angle_is_an_error_naming_it() {
+    // The exact kinematics ends where a slope reaches the right angle (|w′| = 1): a state past
+    // it is reported, not turned into NaN accelerations.
+    let model = chain();
+    let mut data = Data::new(&model);
+    let n = model.dof();
+    let mut q = DVector::zeros(n);
+    let (ms, _) = model.bodies[2].mode_coords;
+    q[ms] = 1.5; // link2's first y mode: a 1.5 m tip deflection of a 0.8 m link
+    let zero = DVector::zeros(n);
+    let mut at =
+        |q: &DVector<f64>| kane::forward_dynamics(&model, &mut data, q, &zero, &zero).map(|_| ());
+    match at(&q).unwrap_err() {
+        kane::DynamicsError::SlopeBeyondRightAngle { link, slope, x } => {
+            assert_eq!(link, "link2");
+            assert!(!(slope < 1.0) && (0.0..=0.8).contains(&x), "{slope} at {x}");
+        }
+        other => panic!("expected the slope error, got {other}"),
+    }
+    // A 10 % deflection is fine.
+    q[ms] = 0.08;
+    at(&q).unwrap();
+}

@@ -361,7 +361,7 @@ fn mode_shape(raw: Raw, loc: &Loc, sink: &mut Sink) -> Option<Located<ModeShape>
     )
 }
 
-/// Parse a beam kinematics name (`second-order`, `linear`).
+/// Parse a beam kinematics name (`exact`, `second-order`, `linear`).
 pub(crate) fn kinematics(raw: Raw, loc: &Loc, sink: &mut Sink) -> Option<Located<BeamKinematics>> {
     named(
         raw,

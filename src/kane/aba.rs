@@ -311,6 +311,7 @@ pub fn aba_mass_factor(
         "held coordinate index",
     )?;
     super::rnea::positions(model, data, q);
+    super::dynamics::check_slopes(model, data)?;
     aba.prescribed.fill(false);
     for &c in held {
         aba.prescribed[c] = true;

@@ -134,6 +134,8 @@ struct NodeSums {
     /// The speeds of the last [`FlexState::node_velocities`] and whether any is non-zero.
     ed: Vec<f64>,
     moving: bool,
+    /// The largest `|w′|²` over the nodes (NaN if any is) and its node, of the last update.
+    steepest: (f64, usize),
 }
 
 impl NodeSums {
@@ -170,6 +172,7 @@ impl NodeSums {
             mud: v(nn),
             ed: v(n),
             moving: false,
+            steepest: (0.0, 0),
         }
     }
 }
@@ -429,8 +432,12 @@ impl FlexState {
             }
         }
         // f, c, and ∂f/∂e_k = −c (w′·d_k) φ_k′.
+        ns.steepest = (0.0, 0);
         for i in 0..nn {
             let s2: f64 = (0..blocks.len()).map(|bi| ns.sb[bi * nn + i].powi(2)).sum();
+            if !(s2 <= ns.steepest.0) {
+                ns.steepest = (s2, i);
+            }
             let (f, c) = axial::strain_free(s2);
             ns.f[i] = f;
             ns.c[i] = c;
@@ -502,6 +509,12 @@ impl FlexState {
     /// −c|ẇ′|² − c³(w′·ẇ′)²` integrated to every node (`ν_i`, the axial acceleration at
     /// `ë = 0`), `gdd = −Σ m_i ν_i`, `tv = a × Σ m_i ν_i ρ_i`, `quart_k = Σ m_i U_ik ν_i`, and
     /// the Coriolis part `cor_k = (Σ m_i u̇_i φ_ik) a×d_k + (Σ m_i U_ik ẇ_i)×a`.
+    /// The largest `|w′|²` over the exact kinematics' nodes at the last [`FlexState::update`]
+    /// (NaN if any is) and its node (`(0, 0)` for other kinematics).
+    pub(crate) fn steepest(&self) -> (f64, usize) {
+        self.nodes.steepest
+    }
+
     /// The exact kinematics' node velocities for modal speeds `ed` (after [`FlexState::update`]
     /// at the same `e`): `ẇ·d_b`, `ẇ′·d_b`, `u̇`, `∂²f[ẇ′, ẇ′]` and its integral `ν` at every
     /// node, read by [`FlexState::axial_acceleration_at`] (the bodies attached to this beam)

@@ -56,6 +56,22 @@ pub enum DynamicsError {
         /// Coordinates the Data was built for.
         data_dof: usize,
     },
+    /// A flexible link with the exact kinematics is bent to or past a right angle to its axis
+    /// (`|w′| ≥ 1` at some node), where an inextensible beam is no longer a graph over its axis
+    /// and the kinematics ends: the state is outside the model (a step too large, or a load
+    /// that folds the link).
+    #[error(
+        "link \"{link}\" is bent to a right angle to its axis or beyond (slope |w′| = {slope:.3} at \
+         x = {x:.3} m): the exact beam kinematics ends at |w′| = 1"
+    )]
+    SlopeBeyondRightAngle {
+        /// The link.
+        link: String,
+        /// The largest `|w′|` over the beam's nodes \[-\] (NaN past the limit).
+        slope: f64,
+        /// Arc length of that node \[m\].
+        x: f64,
+    },
     /// An input vector has the wrong length.
     #[error("{what} has length {got}, the model has {expected} coordinates")]
     Dimension {
@@ -66,6 +82,24 @@ pub enum DynamicsError {
         /// Length expected.
         expected: usize,
     },
+}
+
+/// After a position pass: every flexible link with the exact kinematics within its slope limit
+/// ([`DynamicsError::SlopeBeyondRightAngle`] otherwise).
+pub(crate) fn check_slopes(model: &Model, data: &Data) -> Result<(), DynamicsError> {
+    for (b, fs) in model.bodies.iter().zip(&data.flex) {
+        if let (Some(modes), Some(fs)) = (b.modes.as_ref().filter(|m| m.is_exact()), fs) {
+            let (s2, i) = fs.steepest();
+            if !(s2 < 1.0) {
+                return Err(DynamicsError::SlopeBeyondRightAngle {
+                    link: b.name.clone(),
+                    slope: s2.sqrt(),
+                    x: modes.axial.x[i],
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The checks of every entry point that returns a `Result`: `data` fits `model` and each input
@@ -126,6 +160,7 @@ pub fn forward_kinematics(
 ) -> Result<(), DynamicsError> {
     check_all(model, data, &[("q", q)])?;
     rnea::positions(model, data, q);
+    check_slopes(model, data)?;
     Ok(())
 }
 
@@ -141,6 +176,7 @@ pub fn mass_matrix<'a>(
 ) -> Result<&'a nalgebra::DMatrix<f64>, DynamicsError> {
     check_all(model, data, &[("q", q)])?;
     rnea::positions(model, data, q);
+    check_slopes(model, data)?;
     fill_mass_matrix(model, data);
     Ok(&data.mass)
 }
@@ -164,6 +200,7 @@ pub fn mass_matrix_by_columns<'a>(
 ) -> Result<&'a nalgebra::DMatrix<f64>, DynamicsError> {
     check_all(model, data, &[("q", q)])?;
     rnea::positions(model, data, q);
+    check_slopes(model, data)?;
     let n = model.dof();
     let mut unit = std::mem::take(&mut data.unit);
     for j in 0..n {
@@ -191,6 +228,7 @@ pub fn mass_times<'a>(
 ) -> Result<&'a DVector<f64>, DynamicsError> {
     check_all(model, data, &[("q", q), ("x", x)])?;
     rnea::positions(model, data, q);
+    check_slopes(model, data)?;
     inertia_pass(model, data, x);
     for (c, ir) in rotors(model) {
         data.pass[c] += ir * x[c];
@@ -231,6 +269,7 @@ pub fn bias_forces<'a>(
 ) -> Result<&'a DVector<f64>, DynamicsError> {
     check_all(model, data, &[("q", q), ("v", v)])?;
     rnea::positions(model, data, q);
+    check_slopes(model, data)?;
     compute_bias(model, data, v);
     Ok(&data.bias)
 }
@@ -372,6 +411,7 @@ pub fn forward_dynamics<'a>(
 ) -> Result<&'a DVector<f64>, DynamicsError> {
     check_all(model, data, &[("q", q), ("v", v), ("tau", tau)])?;
     rnea::positions(model, data, q);
+    check_slopes(model, data)?;
     fill_mass_matrix(model, data);
     compute_force(model, data, q, v, tau);
     let n = model.dof();
@@ -411,6 +451,7 @@ pub fn forward_dynamics_prescribed<'a>(
         });
     }
     rnea::positions(model, data, q);
+    check_slopes(model, data)?;
     fill_mass_matrix(model, data);
     compute_force(model, data, q, v, tau);
     data.prescribed.fill(false);
@@ -480,6 +521,7 @@ pub fn inverse_dynamics<'a>(
 ) -> Result<&'a DVector<f64>, DynamicsError> {
     check_all(model, data, &[("q", q), ("v", v), ("a", a)])?;
     rnea::positions(model, data, q);
+    check_slopes(model, data)?;
     if has_linear_stiffening(model) {
         compute_bias(model, data, v);
         inertia_pass(model, data, a);

@@ -16,8 +16,8 @@ pub struct Energy {
     pub kinetic: f64,
     /// Gravitational potential `−Σ m g·r_c` over all bodies, deformation included.
     pub gravity: f64,
-    /// Bending strain energy of the flexible links: `½ eᵀ K e`, plus with second-order kinematics
-    /// the quartic correction of the exact curvature.
+    /// Bending strain energy of the flexible links: `½ eᵀ K e`, plus with the exact or
+    /// second-order kinematics the quartic correction of the exact curvature.
     pub bending: f64,
     /// Strain energy of the joint springs `½ k (θ − q)²`.
     pub joint_springs: f64,
@@ -25,7 +25,7 @@ pub struct Energy {
     pub total: f64,
 }
 
-/// Energies of the state (q, v). With second-order beam kinematics (the default) the geometric
+/// Energies of the state (q, v). With the exact (the default) or second-order beam kinematics the geometric
 /// stiffness is part of the kinematics and `total` is an invariant of an undamped, unforced
 /// motion. With `kinematics: linear` and the `geometric_stiffening` add-on, that add-on has no
 /// potential and `total` is not an invariant; with it off, it is.
@@ -41,6 +41,7 @@ pub fn energy(
 ) -> Result<Energy, DynamicsError> {
     super::dynamics::check_all(model, data, &[("q", q), ("v", v)])?;
     rnea::positions(model, data, q);
+    super::dynamics::check_slopes(model, data)?;
     super::dynamics::inertia_pass(model, data, v);
     let mut kinetic = 0.5 * data.pass.dot(v);
     let mut gravity = 0.0;
@@ -93,7 +94,8 @@ pub struct TipDeflection {
     /// Body index.
     pub body: usize,
     /// Displacement in the beam frame \[m\]: components along the beam's y and z, and along its
-    /// axis x the foreshortening of the second-order kinematics (0 with linear kinematics).
+    /// axis x the foreshortening of the exact or second-order kinematics (0 with linear
+    /// kinematics).
     pub displacement_beam: Vector3<f64>,
     /// Displacement in the body frame \[m\].
     pub displacement_body: Vector3<f64>,

@@ -428,7 +428,7 @@ impl Joint {
 
 impl Beam {
     /// A beam along the body frame's x axis from the body origin, clamped-free modes, no damping,
-    /// second-order kinematics.
+    /// exact kinematics.
     pub fn along_x(
         length: f64,
         ei: f64,

@@ -254,10 +254,11 @@ pub struct Beam {
     /// or clamped-mass). Default 0.
     pub damping_ratio: f64,
     /// Whether the motion-induced geometric stiffness of the axial inertial load is added as a
-    /// separate term. Used with `kinematics: linear` only: the second-order kinematics has the
-    /// geometric stiffness built in.
+    /// separate term. Used with `kinematics: linear` only: the exact and second-order kinematics
+    /// have the geometric stiffness built in.
     pub geometric_stiffening: bool,
-    /// Beam kinematics: second-order (foreshortening, the default) or the paper's linear one.
+    /// Beam kinematics: exact (the default), second-order (foreshortening to second order) or
+    /// the paper's linear one.
     pub kinematics: BeamKinematics,
 }
 

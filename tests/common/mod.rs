@@ -284,10 +284,23 @@ pub fn paper_files_modes(modes: usize) -> Model {
 }
 
 /// The state of the dynamics benches (`benches/dynamics.rs`, `examples/forward_calls.rs`):
-/// small, distinct coordinates and speeds on every coordinate, and a unit input [N·m, N].
+/// small, distinct coordinates and speeds on every coordinate, and a unit input [N·m, N]. The
+/// modal coordinates of a link shorter than 2 m are scaled down with its length (up to 5 cm on
+/// a link of 2 m or more; on the UR5's 0.4 m links 1 cm, where 5 cm would bend them past the
+/// exact kinematics' right-angle slope).
 pub fn bench_state(model: &Model) -> (DVector<f64>, DVector<f64>, DVector<f64>) {
     let n = model.dof();
-    let q = DVector::from_fn(n, |i, _| 0.01 * ((i * 37 % 11) as f64 - 5.0));
+    let mut q = DVector::from_fn(n, |i, _| 0.01 * ((i * 37 % 11) as f64 - 5.0));
     let v = DVector::from_fn(n, |i, _| 0.02 * ((i * 17 % 7) as f64 - 3.0));
+    for b in &model.bodies {
+        let scale = b
+            .beam
+            .as_ref()
+            .map_or(1.0, |beam| (beam.length / 2.0).min(1.0));
+        let (ms, mn) = b.mode_coords;
+        for k in ms..ms + mn {
+            q[k] *= scale;
+        }
+    }
     (q, v, DVector::from_element(n, 1.0))
 }

@@ -211,9 +211,8 @@ fn to_text(r: &LoadedRobot) -> String {
             beam.modes_z,
             beam.mass_per_length,
             match (beam.kinematics, beam.geometric_stiffening) {
-                (flexkane::model::BeamKinematics::SecondOrder, _) => "second-order",
-                (_, true) => "linear + stiffening term",
-                (_, false) => "linear",
+                (flexkane::model::BeamKinematics::Linear, true) => "linear + stiffening term",
+                (k, _) => k.name(),
             },
             "",
             if f.is_empty() { "-".to_string() } else { f.join(", ") }
