@@ -2,14 +2,16 @@
 //! - with no damping, no torque and no geometric stiffening (the paper's model), total energy
 //!   (kinetic + gravity + bending + joint springs) is conserved over 10 s of the fall to the
 //!   integration tolerance (Radau IIA, rtol 1e-7: relative drift below 1e-6);
-//! - the same with flexkane's defaults (`paper_flex_defaults.yaml`: second-order kinematics, whose
-//!   geometric stiffening has a potential, and clamped-mass modes): conserved over 10 s, and the
-//!   drift shrinks with the tolerance (it is the integrator's, not the model's);
+//! - the same with flexkane's defaults (`paper_flex_defaults.yaml`: the exact kinematics, whose
+//!   geometric stiffening has a potential, and clamped-mass modes), and with the second-order
+//!   kinematics: conserved over 10 s, and the drift shrinks with the tolerance (it is the
+//!   integrator's, not the model's);
 //! - with damping (spring-parallel joint dampers, URDF joint damping, modal damping) total
 //!   energy never increases (checked at every 5 ms sample, up to the integration tolerance).
 use std::path::Path;
 
 use flexkane::kane::{self, Data};
+use flexkane::model::BeamKinematics;
 use flexkane::sim::{RobotSystem, Simulator};
 use flexkane_integrators::{Flow, IntegratorConfig, Method, Tolerance};
 use nalgebra::DVector;
@@ -67,25 +69,32 @@ fn undamped_fall_conserves_energy_over_10_s() {
 }
 
 #[test]
-fn undamped_fall_with_second_order_kinematics_conserves_energy_over_10_s() {
-    let model = paper_with("paper_flex_defaults.yaml");
-    assert!(model
-        .flexible_bodies()
-        .all(|(_, b)| b.modes.as_ref().unwrap().is_second_order()));
-    let mut drifts = Vec::new();
-    for rtol in [1e-6, 1e-8] {
-        let e = energies(&model, 10.0, rtol);
-        let drift = e.iter().map(|x| (x - e[0]).abs()).fold(0.0, f64::max) / e[0].abs();
-        println!(
-            "second-order kinematics, rtol {rtol:e}: relative energy drift over 10 s {drift:.3e}"
+fn undamped_fall_with_the_default_kinematics_conserves_energy_over_10_s() {
+    for kinematics in [BeamKinematics::Exact, BeamKinematics::SecondOrder] {
+        let mut model = paper_with("paper_flex_defaults.yaml");
+        for b in model.bodies.iter_mut() {
+            if let (Some(beam), Some(modes)) = (b.beam.as_mut(), b.modes.as_mut()) {
+                assert_eq!(beam.kinematics, BeamKinematics::Exact, "the default");
+                beam.kinematics = kinematics;
+                *modes = flexkane::model::BeamModes::new(beam, modes.tip);
+            }
+        }
+        let mut drifts = Vec::new();
+        for rtol in [1e-6, 1e-8] {
+            let e = energies(&model, 10.0, rtol);
+            let drift = e.iter().map(|x| (x - e[0]).abs()).fold(0.0, f64::max) / e[0].abs();
+            println!(
+                "{} kinematics, rtol {rtol:e}: relative energy drift over 10 s {drift:.3e}",
+                kinematics.name()
+            );
+            drifts.push(drift);
+        }
+        assert!(drifts[1] < 1e-7, "{kinematics:?}: {drifts:?}");
+        assert!(
+            drifts[1] < drifts[0] / 10.0,
+            "{kinematics:?}: drift does not fall with the tolerance: {drifts:?}"
         );
-        drifts.push(drift);
     }
-    assert!(drifts[1] < 1e-7, "{drifts:?}");
-    assert!(
-        drifts[1] < drifts[0] / 10.0,
-        "drift does not fall with the tolerance: {drifts:?}"
-    );
 }
 
 #[test]
