@@ -104,9 +104,10 @@ fn fixture(case: &str) -> Table {
     )
 }
 
-/// Check every listed column within `tol` % of its peak up to `t_max`; print the table.
+/// Check every listed column within `tol` % of its peak up to `t_max`; print the table. `case`
+/// names the fixture, optionally followed by a label after a space.
 fn check(case: &str, ours: &Table, columns: &[&str], t_max: f64, tol: f64) {
-    let reference = fixture(case);
+    let reference = fixture(case.split(' ').next().unwrap_or(case));
     let mut failures = Vec::new();
     for c in columns {
         let (e, own) = worst(ours, &reference, c, t_max);
@@ -248,6 +249,47 @@ fn soft_pendulum_tips_within_2_percent_over_1_s() {
         1.0,
         2.0,
     );
+}
+
+/// The soft pendulum with the default model under every adaptive integrator, each at rtol and
+/// `atol-scaled` 1e-5 (at its own default tolerance the second-order-accurate structural methods
+/// are 7–37 % off, their integration error, and dopri5 2.5 %): all within 2 % of the tips' peaks
+/// over 1 s (1.88 / 1.35 % for dopri5, radau5 and rodas, where the integration error is gone;
+/// 1.5–1.7 / 0.9–1.1 % for newmark, hht-alpha and generalized-alpha).
+#[test]
+fn soft_pendulum_under_every_adaptive_integrator() {
+    for method in [
+        "dopri5",
+        "radau5",
+        "rodas",
+        "newmark",
+        "hht-alpha",
+        "generalized-alpha",
+    ] {
+        let ours = simulate(
+            &format!("pendulum_{method}"),
+            &[
+                "robots/soft_pendulum/soft_pendulum.urdf",
+                "--flex",
+                "robots/soft_pendulum/soft_pendulum_flex.yaml",
+                "--t-end",
+                "1",
+                "--integrator",
+                method,
+                "--rtol",
+                "1e-5",
+                "--atol-scaled",
+                "1e-5",
+            ],
+        );
+        check(
+            &format!("soft_pendulum ({method})"),
+            &ours,
+            &["joint1", "joint2", "tip.link1.z", "tip.link2.z"],
+            1.0,
+            2.0,
+        );
+    }
 }
 
 /// The soft pendulum in the small-amplitude regime: a quarter of g gives the same swing (the
