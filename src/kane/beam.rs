@@ -1,6 +1,7 @@
 //! The configuration-dependent inertia of one flexible link: its first moment, deformed inertia
 //! tensor, modal partial velocities and modal mass at the current modal coordinates `e`,
-//! for the linear (paper, eq. 6) or the second-order (foreshortening) beam kinematics.
+//! for the linear (paper, eq. 6), the second-order (foreshortening) or the exact (inextensible)
+//! beam kinematics.
 //!
 //! With `r(x) = o + x a` the undeformed neutral-axis point (body frame), `d_k` the bending
 //! direction of mode `k` and `H(x) = ∫₀ˣ φ′ φ′ᵀ dσ` (per direction), a beam point moves by
@@ -31,6 +32,14 @@
 //!
 //! Cost per evaluation: `O(n_b⁴)` for the quartic terms with `n_b` modes per bending direction,
 //! `O(n²)` otherwise; no allocation.
+//!
+//! The exact kinematics (the default, [`crate::model::BeamKinematics::Exact`]) replaces
+//! `−½ eᵀH(x)e` by `u(x) = ∫₀ˣ (√(1 − |w′|²) − 1) dσ` and `−a (He)_k` by `a U_k(x)`,
+//! `U_k = ∂u/∂e_k`. Those are evaluated at the nodes `x_i` of the beam's
+//! [`crate::model::AxialRule`] ([`NodeSums`]), and every sum above that involves them becomes a
+//! sum over the nodes with the beam's mass lumped there, `m_i = ρ w_i` (the linear parts keep
+//! the build-time integrals): `O(nodes × n²)` per evaluation, and the kinetic energy of the
+//! lumped terms is a sum of squares, so `r` and the mass matrix are Gram matrices.
 
 // The tensor contractions below index several arrays with the same mode indices (e, blocks, the
 // flat tensors): index loops state them as the formulas do.
