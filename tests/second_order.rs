@@ -205,23 +205,17 @@ fn exact_and_second_order_fields_differ_by_the_higher_orders() {
 #[test]
 fn linear_kinematics_differs_from_the_field_by_the_foreshortening() {
     // The same chain with kinematics: linear is *not* the foreshortened field: its energies
-    // differ from the brute-force integrals of the second-order field by far more than the
-    // tolerance above (so the test above can tell the two apart).
+    // differ from the brute-force integrals of the exact field by far more than the tolerance
+    // above (so the test above can tell the two apart).
     let model = chain();
-    let mut lin = chain();
-    for b in lin.bodies.iter_mut() {
-        if let (Some(beam), Some(modes)) = (b.beam.as_mut(), b.modes.as_mut()) {
-            beam.kinematics = BeamKinematics::Linear;
-            *modes = BeamModes::new(beam, modes.tip);
-        }
-    }
+    let lin = with_kinematics(chain(), BeamKinematics::Linear);
     let (q, v) = large_state(&model, 1);
     let mut data = Data::new(&lin);
     let e = kane::energy(&lin, &mut data, &q, &v).unwrap();
     let (kin, _) = brute_energy(&model, &q, &v);
     assert!(
         ((e.kinetic - kin) / kin).abs() > 1e-4,
-        "linear {} vs second-order field {kin}",
+        "linear {} vs exact field {kin}",
         e.kinetic
     );
 }

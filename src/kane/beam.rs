@@ -433,13 +433,7 @@ impl FlexState {
         let blocks = &modes.quartic.blocks;
         let ns = &mut self.nodes;
         // w·d_b and w′·d_b at every node, block by block.
-        for (bi, b) in blocks.iter().enumerate() {
-            let (wb, sb) = (&mut ns.wb[bi * nn..][..nn], &mut ns.sb[bi * nn..][..nn]);
-            for (j, k) in b.clone().enumerate() {
-                axpy(wb, e[k], &rule.values[k * nn..][..nn], j == 0);
-                axpy(sb, e[k], &rule.slopes[k * nn..][..nn], j == 0);
-            }
-        }
+        block_fields(rule, blocks, e, &mut ns.wb, &mut ns.sb);
         // f, c, and ∂f/∂e_k = −c (w′·d_k) φ_k′.
         ns.steepest = (0.0, 0);
         for i in 0..nn {
@@ -482,13 +476,7 @@ impl FlexState {
         let su: f64 = ns.mu.iter().sum();
         let q = dot(&ns.mu, &ns.u);
         let sx = dot(&ns.mu, &rule.x);
-        let block_sum = |x: &[f64], src: &[f64]| {
-            let mut v = Vector3::zeros();
-            for (bi, b) in blocks.iter().enumerate() {
-                v += dirs[b.start] * dot(x, &src[bi * nn..][..nn]);
-            }
-            v
-        };
+        let block_sum = |x: &[f64], src: &[f64]| block_sum(blocks, dirs, x, src);
         let v1 = block_sum(&ns.mu, &ns.wb);
         let r = self.r.as_mut_slice();
         let r0 = self.r0.as_slice();
@@ -539,13 +527,7 @@ impl FlexState {
         let rule = &modes.axial;
         let (nn, n) = (rule.len(), modes.len());
         let blocks = &modes.quartic.blocks;
-        for (bi, b) in blocks.iter().enumerate() {
-            let (wdb, sdb) = (&mut ns.wdb[bi * nn..][..nn], &mut ns.sdb[bi * nn..][..nn]);
-            for (j, k) in b.clone().enumerate() {
-                axpy(wdb, ed[k], &rule.values[k * nn..][..nn], j == 0);
-                axpy(sdb, ed[k], &rule.slopes[k * nn..][..nn], j == 0);
-            }
-        }
+        block_fields(rule, blocks, ed, &mut ns.wdb, &mut ns.sdb);
         for k in 0..n {
             axpy(&mut ns.ud, ed[k], &ns.big_u[k * nn..][..nn], k == 0);
         }
@@ -574,13 +556,7 @@ impl FlexState {
             ns.mnu[i] = ns.m[i] * ns.nu[i];
             ns.mud[i] = ns.m[i] * ns.ud[i];
         }
-        let block_sum = |x: &[f64], src: &[f64]| {
-            let mut v = Vector3::zeros();
-            for (bi, b) in blocks.iter().enumerate() {
-                v += dirs[b.start] * dot(x, &src[bi * nn..][..nn]);
-            }
-            v
-        };
+        let block_sum = |x: &[f64], src: &[f64]| block_sum(blocks, dirs, x, src);
         let smnu: f64 = ns.mnu.iter().sum();
         let nr = o * smnu + ax * dot(&ns.mnu, &ns.xu) + block_sum(&ns.mnu, &ns.wb);
         for k in 0..n {
@@ -699,6 +675,40 @@ impl FlexState {
     }
 }
 
+/// `w·d_b` and `w′·d_b` at every node of `rule`, block after block (`wb`, `sb`: `N` values per
+/// block), for modal coordinates (or speeds) `e`.
+fn block_fields(
+    rule: &AxialRule,
+    blocks: &[std::ops::Range<usize>],
+    e: &[f64],
+    wb: &mut [f64],
+    sb: &mut [f64],
+) {
+    let nn = rule.len();
+    let per_block = wb.chunks_exact_mut(nn).zip(sb.chunks_exact_mut(nn));
+    for (b, (wb, sb)) in blocks.iter().zip(per_block) {
+        for (j, k) in b.clone().enumerate() {
+            axpy(wb, e[k], &rule.values[k * nn..][..nn], j == 0);
+            axpy(sb, e[k], &rule.slopes[k * nn..][..nn], j == 0);
+        }
+    }
+}
+
+/// `Σ_b d_b (x · src_b)`: a node sum of `x` times a per-block field `src` (`N` values per block,
+/// as [`block_fields`] writes them) as a body-frame vector.
+fn block_sum(
+    blocks: &[std::ops::Range<usize>],
+    dirs: &[Vector3<f64>],
+    x: &[f64],
+    src: &[f64],
+) -> Vector3<f64> {
+    let mut v = Vector3::zeros();
+    for (b, sb) in blocks.iter().zip(src.chunks_exact(x.len())) {
+        v += dirs[b.start] * dot(x, sb);
+    }
+    v
+}
+
 /// `dst` = `∫₀^{x_i} g` at every node `x_i` of `rule` for `g` sampled at the nodes in `src`:
 /// the whole panels before the node's panel (a running sum) plus [`AxialRule::within`] over its
 /// own panel.
@@ -710,7 +720,7 @@ fn integrate_to_nodes(rule: &AxialRule, src: &[f64], dst: &mut [f64]) {
         // The panel's integration matrix times its samples, column by column (fixed size: the
         // compiler unrolls it).
         let mut out = [pre; P];
-        for (&x, col) in sp.iter().zip(&rule.within_cols) {
+        for (&x, col) in sp.iter().zip(&rule.within) {
             for (o, w) in out.iter_mut().zip(col) {
                 *o += w * x;
             }

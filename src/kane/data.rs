@@ -127,22 +127,22 @@ impl Data {
                 )
             })
             .collect();
+        // The modes of each body's flexible parent, and where on it the body attaches.
+        let on_parent = |b: &crate::model::Body| {
+            let modes = model.bodies[b.parent?].modes.as_ref()?;
+            Some((modes, b.attachment_x))
+        };
         let geo_attach = model
             .bodies
             .iter()
-            .map(|b| {
-                let parent = b.parent?;
-                let modes = model.bodies[parent].modes.as_ref()?;
-                Some(modes.geo_unit_to(b.attachment_x))
-            })
+            .map(|b| on_parent(b).map(|(modes, x)| modes.geo_unit_to(x)))
             .collect();
         let axial_attach = model
             .bodies
             .iter()
             .map(|b| {
-                let parent = b.parent?;
-                let modes = model.bodies[parent].modes.as_ref()?;
-                modes.is_exact().then(|| modes.axial.row(b.attachment_x))
+                let (modes, x) = on_parent(b)?;
+                modes.is_exact().then(|| modes.axial.row(x))
             })
             .collect();
         let most_modes = model

@@ -40,12 +40,11 @@ pub struct AxialRule {
     pub x: Vec<f64>,
     /// Quadrature weight of each node \[m\] (`Σ weight·g ≈ ∫₀ᴸ g dx`).
     pub weight: Vec<f64>,
-    /// `within[i·p + j] = ∫ ℓ_j dx` from the start of a panel to its node `i` \[m\], `ℓ_j` the
-    /// Lagrange polynomial of node `j` of that panel (`p` = [`AxialRule::per_panel`]; the same
-    /// for every panel).
-    pub within: Vec<f64>,
-    /// [`AxialRule::within`] by columns: `within_cols[j][i] = within[i·p + j]`.
-    pub within_cols: Vec<[f64; AXIAL_POINTS_PER_PANEL]>,
+    /// `within[j][i] = ∫ ℓ_j dx` from the start of a panel to its node `i` \[m\], `ℓ_j` the
+    /// Lagrange polynomial of node `j` of that panel (by columns `j`; the same for every panel).
+    pub within: Vec<[f64; AXIAL_POINTS_PER_PANEL]>,
+    /// The weights of `∫₀ᴸ` (the whole beam: [`AxialRule::weight`] as a row), for the tip.
+    pub tip: AxialRow,
     /// `φ_k(x_i)` [m per unit e_k] at `k·N + i` (mode after mode, `N` nodes).
     pub values: Vec<f64>,
     /// `φ_k′(x_i)` [rad per unit e_k] at `k·N + i`.
@@ -129,13 +128,13 @@ impl AxialRule {
                 rule.slopes.push(sl);
             }
         }
-        for &t in &gx {
-            rule.within
-                .extend(lagrange_integrals(&gx, t).iter().map(|w| 0.5 * h * w));
-        }
-        rule.within_cols = (0..per_panel)
-            .map(|j| std::array::from_fn(|i| rule.within[i * per_panel + j]))
+        let rows: Vec<Vec<f64>> = gx.iter().map(|&t| lagrange_integrals(&gx, t)).collect();
+        rule.within = (0..per_panel)
+            .map(|j| std::array::from_fn(|i| 0.5 * h * rows[i][j]))
             .collect();
+        rule.tip = AxialRow {
+            weights: rule.weight.clone(),
+        };
         rule
     }
 

@@ -1024,9 +1024,10 @@ impl BeamModes {
             return 0.0;
         }
         if self.is_exact() {
-            return self
-                .axial
-                .displacement(&self.axial.row(x), &self.directions, e);
+            // The tip (tip deflections at every sample) without building a row.
+            let row = (x < self.length).then(|| self.axial.row(x));
+            let row = row.as_ref().unwrap_or(&self.axial.tip);
+            return self.axial.displacement(row, &self.directions, e);
         }
         if x >= self.length {
             // H(L) = geo_unit: no quadrature at the tip.
