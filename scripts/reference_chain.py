@@ -694,12 +694,13 @@ def err_fmt(x):
     return "0" if x == 0 else f"{x:.2g}"
 
 
-def run_case(case, segs=(10, 20, 40), dt_check=True, write=True):
+def run_case(case, segs=(10, 20, 40), dt_check=True, write=True, t_end=None):
     c = CASES[case]
+    t_end = t_end or c["t_end"]
     print(f"{case}: {c['desc']}", flush=True)
     runs = {}
     for S in segs:
-        t, y, cols, st = simulate(case, S)
+        t, y, cols, st = simulate(case, S, t_end=t_end)
         runs[S] = (y, st)
     S1, S2, S3 = segs
     y1, y2, y3 = runs[S1][0], runs[S2][0], runs[S3][0]
@@ -727,10 +728,11 @@ def run_case(case, segs=(10, 20, 40), dt_check=True, write=True):
             p = math.log2(n1 / n2)
         order[cn] = p
         pe = p if (np.isfinite(p) and 1.0 <= p <= 4.0) else 2.0
-        ext[:, i] = y3[:, i] + d2[:, i] / (2**pe - 1)
+        # y = y_4S + (y_4S - y_2S)/(2^p - 1), and d2 = y_2S - y_4S: the correction is -d2/(2^p - 1).
+        ext[:, i] = y3[:, i] - d2[:, i] / (2**pe - 1)
         err[:, i] = np.abs(ext[:, i] - y3[:, i])
     result = dict(case=case, description=c["desc"], robot=list(c["robot"]), motors_locked=c["locked"],
-                  gravity=[0.0, 0.0, c["g"]], t_end=c["t_end"], sample_dt=SAMPLE_DT,
+                  gravity=[0.0, 0.0, c["g"]], t_end=t_end, sample_dt=SAMPLE_DT,
                   segments=list(segs), integrator="RK4",
                   dt={str(S): runs[S][1]["dt"] for S in segs},
                   nv={str(S): runs[S][1]["nv"] for S in segs},
@@ -741,7 +743,7 @@ def run_case(case, segs=(10, 20, 40), dt_check=True, write=True):
                   agreement_horizon_1pct=round(h_tip, 3),
                   agreement_horizon_per_output={k: round(v, 3) for k, v in horizon.items()})
     # Differences between refinements, in % of each output's peak, over windows.
-    windows = [1.0, 3.0, 10.0] if c["t_end"] >= 10 else [0.5, 1.0, c["t_end"]]
+    windows = [1.0, 3.0, 10.0] if t_end >= 10 else [0.5, 1.0, t_end]
     maxerr, diff = {}, {}
     for i, cn in enumerate(cols):
         maxerr[cn], diff[cn] = {}, {}
@@ -762,7 +764,7 @@ def run_case(case, segs=(10, 20, 40), dt_check=True, write=True):
         Sc = c.get("dt_check_S", S3)
         yc = runs[Sc][0]
         dt0 = runs[Sc][1]["dt"]
-        _, yh, _, sth = simulate(case, Sc, dt=dt0 / 2)
+        _, yh, _, sth = simulate(case, Sc, dt=dt0 / 2, t_end=t_end)
         dd = np.max(np.abs(yh - yc), axis=0)
         result["dt_check"] = dict(S=Sc, dt=dt0, dt_half=dt0 / 2,
                                   max_change={cols[i]: float(f"{dd[i]:.3g}") for i in range(len(cols))},
@@ -1175,6 +1177,8 @@ def main(argv=None):
     ap.add_argument("--segments", default=None, help="S,2S,4S (default: the case's, 10,20,40; the 3-D falls 8,16,32)")
     ap.add_argument("--no-dt-check", action="store_true", help="skip the dt/2 run at the finest S")
     ap.add_argument("--no-write", action="store_true", help="do not write fixtures")
+    ap.add_argument("--t-end", type=float, default=None, help="duration [s] (default: the case's); with "
+                    "--no-write, a convergence check on a shorter window")
     ap.add_argument("--fixtures", default=None, help="write the fixtures here (default tests/fixtures/reference)")
     ap.add_argument("--checks", action="store_true", help="static sag and frequency checks against flexkane "
                     "(FLEXKANE=path, default target/release/flexkane)")
@@ -1201,10 +1205,10 @@ def main(argv=None):
         ap.error("give --all, --case NAME or --checks")
     for case in cases:
         run_case(case, segs or CASES[case].get("segments", (10, 20, 40)), dt_check=not args.no_dt_check,
-                 write=not args.no_write)
+                 write=not args.no_write, t_end=args.t_end)
     if args.checks or args.all:
         run_checks(segs or (10, 20, 40))
-    if cases or args.checks:
+    if (cases and not args.no_write) or args.checks:
         write_readme()
 
 

@@ -190,34 +190,20 @@ fn paper_robot_brakes_on_tenth_gravity_within_half_a_percent_over_10_s() {
 }
 
 /// The fall over fall.yaml's 3 s, through the swing under the yaw axis near 1.5 s (tips 15 % of
-/// the link length, the free yaw spinning up to 13 rad): link 1's y and z and link 2's y tips
-/// (0.22, 0.65, 0.58 % of their peaks over the 3 s). It takes both the twist of link 1's
-/// cross-sections (it bends in both directions at once) and link 1's modes built for the arm's
-/// inertia averaged over joint 2's angle (issue 11 note). Link 2's z tip is the open target
-/// below.
+/// the link length, the free yaw spinning up to 13 rad): every tip component of both links
+/// (link 1's y / z, link 2's y / z: 0.08, 0.32, 0.15, 0.52 % of their peaks over the 3 s; the
+/// reference's own 0.08, 0.26, 0.31, 0.45 %). It takes both the twist of link 1's cross-sections
+/// (it bends in both directions at once) and link 1's modes built for the arm's inertia averaged
+/// over joint 2's angle (issue 11 note). The reference is also checked finer: the chains of 12,
+/// 24 and 48 segments over these 3 s, extrapolated, agree with the fixture within 0.15 % of
+/// every tip's peak (`scripts/reference_chain.py --case paper_fall_g1 --segments 12,24,48
+/// --t-end 3 --no-write`).
 #[test]
 fn paper_fall_within_1_percent_over_its_3_s() {
     check(
         "paper_fall_g1",
         &fall("fall_g1"),
-        &["tip.link1.y", "tip.link1.z", "tip.link2.y"],
-        3.0,
-        1.0,
-    );
-}
-
-/// Issue 11's target not reached yet: link 2's z tip in the fall is 1.12 % of its peak over the
-/// 3 s (0.19 m; the reference's own error 0.45 %). It is converged in the modes (4, 6, 8 per
-/// direction: 1.13, 1.10, 1.07 %) and the beam's axial kinematics is exact, so what remains is
-/// elsewhere (with the second-order kinematics it was 1.41 %). Run with
-/// `cargo test --release --test reference_chain -- --ignored`.
-#[test]
-#[ignore = "open: issue 11 target not reached (see the doc comment)"]
-fn open_target_fall_link2_z() {
-    check(
-        "paper_fall_g1",
-        &fall("fall_g1_z"),
-        &["tip.link2.z"],
+        &["tip.link1.y", "tip.link1.z", "tip.link2.y", "tip.link2.z"],
         3.0,
         1.0,
     );
@@ -234,12 +220,12 @@ fn soft_pendulum_angles_within_2_percent_over_1_s() {
     );
 }
 
-/// The soft pendulum's tips over 1 s with the defaults (3 modes per direction): 1.79 / 1.29 %
+/// The soft pendulum's tips over 1 s with the defaults (3 modes per direction): 1.84 / 1.44 %
 /// of their peaks (the reference's own error 0.08 / 0.10 %). With the second-order kinematics
-/// they were 2.80 / 3.04 %, and no number of modes brought them under 2 % (16 modes: 2.0 /
-/// 2.7 %): the missing part was the foreshortening beyond second order (−⅛∫|w′|⁴ and on), which
-/// the exact kinematics carries (`scripts/planar_exact.py` predicted 1.89 / 1.33 % for the
-/// fourth-order field with these shapes).
+/// they are 2.79 / 2.89 %, and no number of modes brought them under 2 %: the missing part was
+/// the foreshortening beyond second order (−⅛∫|w′|⁴ and on), which the exact kinematics carries
+/// (`scripts/planar_exact.py`, an independent planar model, gives the same for the fourth-order
+/// field with these shapes).
 #[test]
 fn soft_pendulum_tips_within_2_percent_over_1_s() {
     check(
@@ -254,8 +240,8 @@ fn soft_pendulum_tips_within_2_percent_over_1_s() {
 /// The soft pendulum with the default model under every adaptive integrator, each at rtol and
 /// `atol-scaled` 1e-5 (at its own default tolerance the second-order-accurate structural methods
 /// are 7–37 % off, their integration error, and dopri5 2.5 %): all within 2 % of the tips' peaks
-/// over 1 s (1.88 / 1.35 % for dopri5, radau5 and rodas, where the integration error is gone;
-/// 1.5–1.7 / 0.9–1.1 % for newmark, hht-alpha and generalized-alpha).
+/// over 1 s (1.92 / 1.49 % for dopri5, radau5 and rodas, where the integration error is gone;
+/// 1.5–1.8 / 0.9–1.0 % for newmark, hht-alpha and generalized-alpha).
 #[test]
 fn soft_pendulum_under_every_adaptive_integrator() {
     for method in [
@@ -294,11 +280,12 @@ fn soft_pendulum_under_every_adaptive_integrator() {
 
 /// The soft pendulum in the small-amplitude regime: a quarter of g gives the same swing (the
 /// angles), twice as slow, with tips 4.5× smaller (2 % of the length). With 8 modes per
-/// direction on both links the model is within 0.21 / 0.20 % of the chain over the 2 s (the
-/// reference's own error: 0.03 / 0.08 %), while at full gravity (tips 10 % of the length) even
-/// 16 modes stay 2.0 / 2.7 % off over 1 s: what remains there grows with the amplitude (the next order of
-/// the beam kinematics, issue 11 note), it is neither the reference nor the basis. With the
-/// default 3 modes at g/4: 2.4 / 1.6 % (the clamped basis converges slowly on a free pin).
+/// direction on both links the model is within 0.12 / 0.09 % of the chain's tips over the 2 s
+/// (the reference's own error: 0.03 / 0.08 %). With the second-order kinematics at full gravity
+/// (tips 10 % of the length) even 16 modes stay 2.0 / 2.9 % off over 1 s: an error that grows
+/// with the amplitude (the next order of the beam kinematics, issue 11 note), neither the
+/// reference nor the basis. With the default 3 modes at g/4: 2.6 / 1.5 % (the clamped basis
+/// converges slowly on a free pin).
 #[test]
 fn soft_pendulum_at_small_amplitude_converges_to_the_chain() {
     let flex = std::fs::read_to_string(
