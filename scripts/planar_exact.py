@@ -43,9 +43,11 @@ the same window (tests/reference_chain.rs's measure), beside the chain's own err
 the run's energy drift (the invariant of every variant).
 
 Measured (README, "Validation against a geometrically exact reference"): with flexkane's shapes
-and 3 modes the second-order variant gives 2.81 / 3.08 % on the tips (flexkane: 2.80 / 3.04 %),
-the fourth-order one 1.89 / 1.33 %; with 8 Legendre modes second order converges to 2.11 / 2.73 %
-and the exact kinematics to 0.25 / 0.33 % (the chain's own error 0.075 / 0.10 %).
+and 3 modes the second-order variant gives 2.80 / 2.93 % on the tips (flexkane: 2.79 / 2.89 %),
+the fourth-order one 1.93 / 1.48 % (flexkane's exact kinematics with the integration error
+removed: 1.92 / 1.49 %); with 8 Legendre modes second order converges to 2.11 / 2.73 % and the
+exact kinematics to 0.25 / 0.33 % (these two against the reference before its extrapolation's
+sign was corrected; the chain's own error 0.075 / 0.10 %).
 
 Run (pip install numpy scipy): python3 scripts/planar_exact.py [--modes 3,4,6,8]
     [--variants second,fourth,exact,exact_u,truncated] [--basis legendre|flexkane] [--t-end 1]
