@@ -192,8 +192,9 @@ fn radau5_from_mass_and_tangents_matches_the_first_order_view() {
 /// The residual form carries a plain run: the paper robot with the defaults held by its brakes
 /// and released straight (the brakes-on reference case), 1 s at rtol 1e-6. Every step but the
 /// first evaluates residuals only (forward dynamics at the start and for the error estimate's
-/// refinement after a rejection), M once per attempt; the final state agrees with the run through
-/// the first-order view within 1e-5 of its scale (ten times rtol).
+/// refinement after a rejection), M once per Jacobian (kept with it across steps); the final
+/// state agrees with the run through the first-order view within 1e-5 of its scale (ten times
+/// rtol).
 #[test]
 fn radau5_residual_form_carries_the_brakes_on_release() {
     let model = common::bundled(
@@ -225,5 +226,6 @@ fn radau5_residual_form_carries_the_brakes_on_release() {
     assert!(d < 1e-5, "differ by {d:e}");
     assert!(st.residual_evals >= 3 * st.newton_iterations);
     assert!(st.f_evals <= 1 + st.rejected_steps, "{} f", st.f_evals);
-    assert_eq!(st.mass_evals, st.steps());
+    assert_eq!(st.mass_evals, st.jacobian_evals);
+    assert!(st.mass_evals < st.steps(), "{st:?}");
 }

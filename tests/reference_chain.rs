@@ -220,7 +220,7 @@ fn soft_pendulum_angles_within_2_percent_over_1_s() {
     );
 }
 
-/// The soft pendulum's tips over 1 s with the defaults (3 modes per direction): 1.84 / 1.44 %
+/// The soft pendulum's tips over 1 s with the defaults (3 modes per direction): 1.83 / 1.44 %
 /// of their peaks (the reference's own error 0.08 / 0.10 %). With the second-order kinematics
 /// they are 2.79 / 2.89 %, and no number of modes brought them under 2 %: the missing part was
 /// the foreshortening beyond second order (−⅛∫|w′|⁴ and on), which the exact kinematics carries

@@ -1109,7 +1109,9 @@ mod tests {
                 b.factorizations
             )
         );
-        assert!(a.jacobian_evals * 4 < ticks as u64, "{a:?}");
+        // Renewed by radau5's contraction test, not by the input changes: 81 Jacobians (each with
+        // its M) for the 200 ticks (40 when M was formed at every attempt, outside the Jacobian).
+        assert!(a.jacobian_evals * 2 < ticks as u64, "{a:?}");
     }
 
     /// The by-name readers: a torque vector by joint (on the motor coordinate of a flexible

@@ -28,8 +28,11 @@
 //! in the contraction: the forward form applies M(q_s)⁻¹ exactly and is only off by
 //! (M⁻¹ − M_s⁻¹)·K/c² on the stiff coordinates, the residual form is off by M_s − M on every
 //! coordinate, so it converges only while M changes little over a step. The matrices therefore
-//! take M at each step's predicted middle stage (one M per attempt, the factorizations are
-//! redone per step size anyway), and a step whose residual iteration contracts slower than
+//! take M at the predicted middle stage of the step that makes the Jacobian, and keep it with
+//! the Jacobian: both are renewed when a step's Newton contraction exceeds `thet` (the RADAU5
+//! test, which a stale M trips as a stale Jacobian does), so M is part of the Jacobian that is
+//! reused across steps (the brakes-on chart run: 6 % fewer instructions than with one M per
+//! attempt, at the same steps and error). A step whose residual iteration contracts slower than
 //! θ = 0.3 or fails restarts with forward-dynamics stages, which the next 1, 2, 4, … 64 steps
 //! keep (reset by a step whose residual iteration contracts well).
 //!
@@ -389,6 +392,8 @@ pub struct Radau5 {
     residual_supported: bool,
     /// Whether the current step evaluates its stages as residuals (module docs).
     use_residual: bool,
+    /// The matrices' M (residual form) is current: made with the Jacobian, in this form.
+    mass_valid: bool,
     /// Steps still to take with forward-dynamics stages after the residual form converged
     /// slowly, and the length of the next such pause (doubled each time, reset by a step
     /// whose residual iteration contracts well).
@@ -438,6 +443,7 @@ impl Radau5 {
             lin: Linear::new(0, None),
             residual_supported: false,
             use_residual: false,
+            mass_valid: false,
             forward_steps_left: 0,
             forward_pause: 1,
             stage: [e(), e(), e(), e()],
@@ -502,6 +508,7 @@ impl Radau5 {
         sys: &mut SystemHandle<'_>,
         h: f64,
     ) -> Result<bool, IntegratorError> {
+        let fresh_jac = !self.jac_valid;
         if !self.jac_valid {
             let lin = &mut self.lin;
             match lin.reduced {
@@ -521,9 +528,11 @@ impl Radau5 {
             self.caljac = true;
             self.lu_valid = false;
         }
-        if self.use_residual {
-            // M at the predicted middle stage (c₂ ≈ 0.64) of this step, every step: the residual
-            // form's contraction is set by how far M(q_s) is from the M of the matrices.
+        if self.use_residual && (fresh_jac || !self.mass_valid) {
+            self.mass_valid = true;
+            // M at the predicted middle stage (c₂ ≈ 0.64) of the step that makes the Jacobian: the
+            // residual form's contraction is set by how far M(q_s) is from the M of the matrices,
+            // and a contraction past `thet` renews both.
             let m = self.n / 2;
             let q = &mut self.stage[0];
             for i in 0..m {
@@ -1005,7 +1014,11 @@ impl Integrator for Radau5 {
     ) -> Result<StepOutcome, IntegratorError> {
         let h = step.h;
         self.update_scale();
-        self.use_residual = self.residual_supported && self.forward_steps_left == 0;
+        let use_residual = self.residual_supported && self.forward_steps_left == 0;
+        if use_residual != self.use_residual {
+            self.mass_valid = false;
+        }
+        self.use_residual = use_residual;
         self.starting_values(h);
         if !self.prepare_linear_systems(sys, h)? {
             self.reject = true;
