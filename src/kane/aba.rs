@@ -310,8 +310,7 @@ pub fn aba_mass_factor(
         held.iter().copied(),
         "held coordinate index",
     )?;
-    super::rnea::positions(model, data, q);
-    super::dynamics::check_slopes(model, data)?;
+    super::dynamics::positions(model, data, q)?;
     aba.prescribed.fill(false);
     for &c in held {
         aba.prescribed[c] = true;

@@ -84,9 +84,15 @@ pub enum DynamicsError {
     },
 }
 
-/// After a position pass: every flexible link with the exact kinematics within its slope limit
+/// The position pass of the entry points that return a `Result` ([`rnea::positions`]), then the
+/// check that every flexible link with the exact kinematics is within its slope limit
 /// ([`DynamicsError::SlopeBeyondRightAngle`] otherwise).
-pub(crate) fn check_slopes(model: &Model, data: &Data) -> Result<(), DynamicsError> {
+pub(crate) fn positions(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+) -> Result<(), DynamicsError> {
+    rnea::positions(model, data, q);
     for (b, fs) in model.bodies.iter().zip(&data.flex) {
         if let (Some(modes), Some(fs)) = (b.modes.as_ref().filter(|m| m.is_exact()), fs) {
             let (s2, i) = fs.steepest();
@@ -159,8 +165,7 @@ pub fn forward_kinematics(
     q: &DVector<f64>,
 ) -> Result<(), DynamicsError> {
     check_all(model, data, &[("q", q)])?;
-    rnea::positions(model, data, q);
-    check_slopes(model, data)?;
+    positions(model, data, q)?;
     Ok(())
 }
 
@@ -175,8 +180,7 @@ pub fn mass_matrix<'a>(
     q: &DVector<f64>,
 ) -> Result<&'a nalgebra::DMatrix<f64>, DynamicsError> {
     check_all(model, data, &[("q", q)])?;
-    rnea::positions(model, data, q);
-    check_slopes(model, data)?;
+    positions(model, data, q)?;
     fill_mass_matrix(model, data);
     Ok(&data.mass)
 }
@@ -199,8 +203,7 @@ pub fn mass_matrix_by_columns<'a>(
     q: &DVector<f64>,
 ) -> Result<&'a nalgebra::DMatrix<f64>, DynamicsError> {
     check_all(model, data, &[("q", q)])?;
-    rnea::positions(model, data, q);
-    check_slopes(model, data)?;
+    positions(model, data, q)?;
     let n = model.dof();
     let mut unit = std::mem::take(&mut data.unit);
     for j in 0..n {
@@ -227,8 +230,7 @@ pub fn mass_times<'a>(
     x: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, DynamicsError> {
     check_all(model, data, &[("q", q), ("x", x)])?;
-    rnea::positions(model, data, q);
-    check_slopes(model, data)?;
+    positions(model, data, q)?;
     inertia_pass(model, data, x);
     for (c, ir) in rotors(model) {
         data.pass[c] += ir * x[c];
@@ -268,8 +270,7 @@ pub fn bias_forces<'a>(
     v: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, DynamicsError> {
     check_all(model, data, &[("q", q), ("v", v)])?;
-    rnea::positions(model, data, q);
-    check_slopes(model, data)?;
+    positions(model, data, q)?;
     compute_bias(model, data, v);
     Ok(&data.bias)
 }
@@ -410,8 +411,7 @@ pub fn forward_dynamics<'a>(
     tau: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, DynamicsError> {
     check_all(model, data, &[("q", q), ("v", v), ("tau", tau)])?;
-    rnea::positions(model, data, q);
-    check_slopes(model, data)?;
+    positions(model, data, q)?;
     fill_mass_matrix(model, data);
     compute_force(model, data, q, v, tau);
     let n = model.dof();
@@ -450,8 +450,7 @@ pub fn forward_dynamics_prescribed<'a>(
             expected: n,
         });
     }
-    rnea::positions(model, data, q);
-    check_slopes(model, data)?;
+    positions(model, data, q)?;
     fill_mass_matrix(model, data);
     compute_force(model, data, q, v, tau);
     data.prescribed.fill(false);
@@ -520,8 +519,7 @@ pub fn inverse_dynamics<'a>(
     a: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, DynamicsError> {
     check_all(model, data, &[("q", q), ("v", v), ("a", a)])?;
-    rnea::positions(model, data, q);
-    check_slopes(model, data)?;
+    positions(model, data, q)?;
     if has_linear_stiffening(model) {
         compute_bias(model, data, v);
         inertia_pass(model, data, a);

@@ -5,7 +5,6 @@ use serde::Serialize;
 
 use super::data::Data;
 use super::dynamics::DynamicsError;
-use super::rnea;
 use crate::model::Model;
 
 /// Mechanical energy of a state \[J\]. Potential energies are zero at zero deformation and, for
@@ -40,8 +39,7 @@ pub fn energy(
     v: &DVector<f64>,
 ) -> Result<Energy, DynamicsError> {
     super::dynamics::check_all(model, data, &[("q", q), ("v", v)])?;
-    rnea::positions(model, data, q);
-    super::dynamics::check_slopes(model, data)?;
+    super::dynamics::positions(model, data, q)?;
     super::dynamics::inertia_pass(model, data, v);
     let mut kinetic = 0.5 * data.pass.dot(v);
     let mut gravity = 0.0;
