@@ -178,8 +178,21 @@ fn energies_equal_the_beam_integrals_of_the_foreshortened_field() {
             let (q, v) = large_state(&model, seed);
             let e = kane::energy(&model, &mut data, &q, &v).unwrap();
             let (kin, pot) = brute_energy(&model, &q, &v);
-            assert_relative_eq!(e.kinetic, kin, max_relative = 1e-8);
-            assert_relative_eq!(e.gravity, pot, max_relative = 1e-10, epsilon = 1e-10);
+            eprintln!(
+                "{kinematics:?} seed {seed}: kinetic {:.2e}, gravity {:.2e} relative to the brute force",
+                (e.kinetic - kin).abs() / kin,
+                (e.gravity - pot).abs() / pot.abs()
+            );
+            // The exact kinematics lumps the beam's mass at the 4 nodes per panel of its axial
+            // rule for the terms with u: at these deflections (up to 30 % of the length) that
+            // is up to 3.4e-7 of the kinetic energy and 2.6e-7 of the gravity potential (8 nodes
+            // per panel: below 1e-8 and 1e-10). The second order integrates exactly.
+            let (tk, tg) = match kinematics {
+                BeamKinematics::Exact => (1e-6, 1e-6),
+                _ => (1e-8, 1e-10),
+            };
+            assert_relative_eq!(e.kinetic, kin, max_relative = tk);
+            assert_relative_eq!(e.gravity, pot, max_relative = tg, epsilon = 1e-10);
         }
     }
 }

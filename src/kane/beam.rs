@@ -45,12 +45,14 @@
 // flat tensors): index loops state them as the formulas do.
 #![allow(clippy::needless_range_loop)]
 
+mod exact;
+
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use super::so3;
-use crate::model::axial::{self, AXIAL_POINTS_PER_PANEL};
-use crate::model::modal::{axpy, dot, packed_mat_vec};
-use crate::model::{AxialRow, AxialRule, BeamModes};
+use crate::model::modal::{axpy, packed_mat_vec};
+use crate::model::BeamModes;
+use exact::NodeSums;
 
 /// Configuration-dependent modal sums of one flexible body, written by the position pass.
 #[derive(Clone, Debug)]
@@ -104,86 +106,6 @@ pub(crate) struct FlexState {
     /// The exact kinematics' sums at the nodes of the beam's [`crate::model::AxialRule`]
     /// (empty otherwise).
     nodes: NodeSums,
-}
-
-/// Per-node values of the exact kinematics ([`crate::model::BeamKinematics::Exact`]) at the
-/// `N` nodes `x_i` of the beam's [`crate::model::AxialRule`], stored by node within each array
-/// (mode after mode, or direction block after block), so that every sum over the beam is a
-/// contiguous dot product. With `w(x) = Σ φ_k d_k e_k`, the axial field
-/// `u(x) = ∫₀ˣ f(|w′|²)` ([`crate::model::axial`]) and `U_k = ∂u/∂e_k`, a node is at
-/// `ρ = o + x a + w + u a` and moves with `ψ_k = φ_k d_k + U_k a`.
-#[derive(Clone, Debug, Default)]
-struct NodeSums {
-    /// `m_i = ρ w_i` \[kg\], the beam's mass lumped at the nodes.
-    m: Vec<f64>,
-    /// `w(x_i)·d_b` [m] and `w′(x_i)·d_b` \[-\] per direction block `b` (at `b·N + i`).
-    wb: Vec<f64>,
-    sb: Vec<f64>,
-    /// `c = 1/√(1 − |w′|²)`, `f(|w′|²)`, `u(x_i)` \[m\], `x_i + u_i` \[m\] and `m_i u_i` [kg·m].
-    c: Vec<f64>,
-    f: Vec<f64>,
-    u: Vec<f64>,
-    xu: Vec<f64>,
-    mu: Vec<f64>,
-    /// Scratch per block: `−c w′·d_b`.
-    gb: Vec<f64>,
-    /// `∂f/∂e_k` [1/m], `U_k = ∂u/∂e_k` \[-\] and `m_i U_ik` \[kg\] (at `k·N + i`).
-    grad: Vec<f64>,
-    big_u: Vec<f64>,
-    mu_k: Vec<f64>,
-    /// Velocity pass: `ẇ·d_b`, `ẇ′·d_b` per block [m/s, 1/s], `∂²f[ẇ′, ẇ′]` [1/s²],
-    /// `ν_i = ü(x_i)` at `ë = 0` [m/s²], `m_i ν_i` [kg·m/s²], `u̇_i` [m/s], `m_i u̇_i` [kg·m/s].
-    wdb: Vec<f64>,
-    sdb: Vec<f64>,
-    d2: Vec<f64>,
-    nu: Vec<f64>,
-    mnu: Vec<f64>,
-    ud: Vec<f64>,
-    mud: Vec<f64>,
-    /// The speeds of the last [`FlexState::node_velocities`] and whether any is non-zero.
-    ed: Vec<f64>,
-    moving: bool,
-    /// The largest `|w′|²` over the nodes (NaN if any is) and its node, of the last update.
-    steepest: (f64, usize),
-}
-
-impl NodeSums {
-    fn new(modes: &BeamModes) -> Self {
-        let rule = &modes.axial;
-        let (nn, n, nb) = (rule.len(), modes.len(), modes.quartic.blocks.len());
-        if nn == 0 {
-            return Self::default();
-        }
-        let v = |k: usize| vec![0.0; k];
-        NodeSums {
-            m: rule
-                .weight
-                .iter()
-                .map(|w| modes.mass_per_length * w)
-                .collect(),
-            wb: v(nb * nn),
-            sb: v(nb * nn),
-            c: v(nn),
-            f: v(nn),
-            u: v(nn),
-            xu: v(nn),
-            mu: v(nn),
-            gb: v(nb * nn),
-            grad: v(n * nn),
-            big_u: v(n * nn),
-            mu_k: v(n * nn),
-            wdb: v(nb * nn),
-            sdb: v(nb * nn),
-            d2: v(nn),
-            nu: v(nn),
-            mnu: v(nn),
-            ud: v(nn),
-            mud: v(nn),
-            ed: v(n),
-            moving: false,
-            steepest: (0.0, 0),
-        }
-    }
 }
 
 impl FlexState {
@@ -416,182 +338,6 @@ impl FlexState {
         t3v
     }
 
-    /// The exact kinematics' parts of the sums (after [`FlexState::linear_sums`]): the node
-    /// values of [`NodeSums`], `u` and `U` at every node, and from them, with `m_i = ρ w_i`,
-    /// `z_k = Σ m_i U_ik ρ_i`, `α_k = Σ m_i φ_ik u_i`, `ε_k = Σ m_i U_ik`:
-    /// `Ẽ_k = E_k + a ε_k`, `h_k = h_k^lin + α_k a×d_k + z_k×a`,
-    /// `W_k = W_k^lin + d_k α_k aᵀ + a z_kᵀ`, `tr W_k = tr W_k^lin + a·z_k` and
-    /// `r_jk = r0_jk + Σ m_i U_ij U_ik` (all of `r` written). Returns the first moment's axial
-    /// part `Σ m_i u_i` \[kg·m\] and the increments of `P = ∫ρ r δᵀ` and `D = ∫ρ δ δᵀ` \[kg·m²\]
-    /// (the linear parts exact, from the build-time integrals; only the terms with `u` on the
-    /// nodes).
-    fn exact_sums(&mut self, modes: &BeamModes, e: &[f64]) -> (f64, Matrix3<f64>, Matrix3<f64>) {
-        let rule = &modes.axial;
-        let (nn, n) = (rule.len(), modes.len());
-        let (ax, o) = (modes.axis, modes.origin);
-        let dirs = &modes.directions;
-        let blocks = &modes.quartic.blocks;
-        let ns = &mut self.nodes;
-        // w·d_b and w′·d_b at every node, block by block.
-        block_fields(rule, blocks, e, &mut ns.wb, &mut ns.sb);
-        // f, c, and ∂f/∂e_k = −c (w′·d_k) φ_k′.
-        ns.steepest = (0.0, 0);
-        for i in 0..nn {
-            let s2: f64 = (0..blocks.len()).map(|bi| ns.sb[bi * nn + i].powi(2)).sum();
-            if !(s2 <= ns.steepest.0) {
-                ns.steepest = (s2, i);
-            }
-            let (f, c) = axial::strain_free(s2);
-            ns.f[i] = f;
-            ns.c[i] = c;
-        }
-        for (bi, b) in blocks.iter().enumerate() {
-            let gb = &mut ns.gb[bi * nn..][..nn];
-            for ((g, s), c) in gb.iter_mut().zip(&ns.sb[bi * nn..][..nn]).zip(&ns.c) {
-                *g = -c * s;
-            }
-            for k in b.clone() {
-                let grad = &mut ns.grad[k * nn..][..nn];
-                for ((g, gbi), s) in grad.iter_mut().zip(&*gb).zip(&rule.slopes[k * nn..][..nn]) {
-                    *g = gbi * s;
-                }
-            }
-        }
-        integrate_to_nodes(rule, &ns.f, &mut ns.u);
-        for k in 0..n {
-            let col = k * nn..(k + 1) * nn;
-            integrate_to_nodes(rule, &ns.grad[col.clone()], &mut ns.big_u[col.clone()]);
-            for ((mu, m), u) in ns.mu_k[col.clone()]
-                .iter_mut()
-                .zip(&ns.m)
-                .zip(&ns.big_u[col])
-            {
-                *mu = m * u;
-            }
-        }
-        for i in 0..nn {
-            ns.xu[i] = rule.x[i] + ns.u[i];
-            ns.mu[i] = ns.m[i] * ns.u[i];
-        }
-        let su: f64 = ns.mu.iter().sum();
-        let q = dot(&ns.mu, &ns.u);
-        let sx = dot(&ns.mu, &rule.x);
-        let block_sum = |x: &[f64], src: &[f64]| block_sum(blocks, dirs, x, src);
-        let v1 = block_sum(&ns.mu, &ns.wb);
-        let r = self.r.as_mut_slice();
-        let r0 = self.r0.as_slice();
-        for k in 0..n {
-            let muk = &ns.mu_k[k * nn..][..nn];
-            let uk = &ns.big_u[k * nn..][..nn];
-            let eps: f64 = muk.iter().sum();
-            let al = dot(&ns.mu, &rule.values[k * nn..][..nn]);
-            let z = o * eps + ax * dot(muk, &ns.xu) + block_sum(muk, &ns.wb);
-            for j in 0..=k {
-                let b = dot(&ns.mu_k[j * nn..][..nn], uk);
-                r[j + k * n] = r0[j + k * n] + b;
-                r[k + j * n] = r0[k + j * n] + b;
-            }
-            let (dk, y) = (dirs[k], self.y[k]);
-            self.et[k] = modes.first_moment[k] + ax * eps;
-            self.hk[k] = self.hk0[k] + y.cross(&dk) + ax.cross(&dk) * al + z.cross(&ax);
-            self.w[k] = self.w0[k] + dk * (y + ax * al).transpose() + ax * z.transpose();
-            self.trw[k] = self.trw0[k] + y.dot(&dk) + ax.dot(&z);
-        }
-        let pu = (o * su + ax * sx) * ax.transpose();
-        let du = v1 * ax.transpose() + ax * v1.transpose() + ax * ax.transpose() * q;
-        (su, pu, du)
-    }
-
-    /// [`FlexState::velocity_terms`] of the exact kinematics: with `∂²f[ẇ′, ẇ′] =
-    /// −c|ẇ′|² − c³(w′·ẇ′)²` integrated to every node (`ν_i`, the axial acceleration at
-    /// `ë = 0`), `gdd = −Σ m_i ν_i`, `tv = a × Σ m_i ν_i ρ_i`, `quart_k = Σ m_i U_ik ν_i`, and
-    /// the Coriolis part `cor_k = (Σ m_i u̇_i φ_ik) a×d_k + (Σ m_i U_ik ẇ_i)×a`.
-    /// The largest `|w′|²` over the exact kinematics' nodes at the last [`FlexState::update`]
-    /// (NaN if any is) and its node (`(0, 0)` for other kinematics).
-    pub(crate) fn steepest(&self) -> (f64, usize) {
-        self.nodes.steepest
-    }
-
-    /// The exact kinematics' node velocities for modal speeds `ed` (after [`FlexState::update`]
-    /// at the same `e`): `ẇ·d_b`, `ẇ′·d_b`, `u̇`, `∂²f[ẇ′, ẇ′]` and its integral `ν` at every
-    /// node, read by [`FlexState::axial_acceleration_at`] (the bodies attached to this beam)
-    /// and by [`FlexState::velocity_terms`] (which requires this call at the same `ed`). The
-    /// outward pass makes it for every exact body before its children.
-    pub(crate) fn node_velocities(&mut self, modes: &BeamModes, ed: &[f64]) {
-        let ns = &mut self.nodes;
-        ns.ed.copy_from_slice(ed);
-        ns.moving = ed.iter().any(|x| *x != 0.0);
-        if !ns.moving {
-            return;
-        }
-        let rule = &modes.axial;
-        let (nn, n) = (rule.len(), modes.len());
-        let blocks = &modes.quartic.blocks;
-        block_fields(rule, blocks, ed, &mut ns.wdb, &mut ns.sdb);
-        for k in 0..n {
-            axpy(&mut ns.ud, ed[k], &ns.big_u[k * nn..][..nn], k == 0);
-        }
-        for i in 0..nn {
-            let (mut sd2, mut ps) = (0.0, 0.0);
-            for bi in 0..blocks.len() {
-                let sd = ns.sdb[bi * nn + i];
-                sd2 += sd * sd;
-                ps += ns.sb[bi * nn + i] * sd;
-            }
-            let c = ns.c[i];
-            ns.d2[i] = -c * sd2 - c * c * c * ps * ps;
-        }
-        integrate_to_nodes(rule, &ns.d2, &mut ns.nu);
-    }
-
-    fn exact_velocity(&mut self, modes: &BeamModes, ed: &[f64]) -> (f64, Vector3<f64>) {
-        debug_assert_eq!(self.nodes.ed, ed, "node_velocities ran at these speeds");
-        let rule = &modes.axial;
-        let (nn, n) = (rule.len(), modes.len());
-        let (ax, o) = (modes.axis, modes.origin);
-        let dirs = &modes.directions;
-        let blocks = &modes.quartic.blocks;
-        let ns = &mut self.nodes;
-        for i in 0..nn {
-            ns.mnu[i] = ns.m[i] * ns.nu[i];
-            ns.mud[i] = ns.m[i] * ns.ud[i];
-        }
-        let block_sum = |x: &[f64], src: &[f64]| block_sum(blocks, dirs, x, src);
-        let smnu: f64 = ns.mnu.iter().sum();
-        let nr = o * smnu + ax * dot(&ns.mnu, &ns.xu) + block_sum(&ns.mnu, &ns.wb);
-        for k in 0..n {
-            let muk = &ns.mu_k[k * nn..][..nn];
-            self.quart[k] = dot(muk, &ns.nu);
-            let cor_a = dot(&ns.mud, &rule.values[k * nn..][..nn]);
-            let cor_b = block_sum(muk, &ns.wdb);
-            self.cor[k] = ax.cross(&dirs[k]) * cor_a + cor_b.cross(&ax);
-        }
-        (-smnu, ax.cross(&nr))
-    }
-
-    /// The exact kinematics' axial displacement `u(x)` \[m\] at the arc length of `row` on this
-    /// beam's rule, from the last [`FlexState::update`], and its partials `∂u/∂e_k` \[-\] into
-    /// `partials` (one per mode): where a body attaches to the beam.
-    pub(crate) fn axial_at(&self, modes: &BeamModes, row: &AxialRow, partials: &mut [f64]) -> f64 {
-        let nn = modes.axial.len();
-        let w = &row.weights;
-        let ns = &self.nodes;
-        for (k, p) in partials.iter_mut().enumerate() {
-            *p = dot(w, &ns.grad[k * nn..][..w.len()]);
-        }
-        dot(w, &ns.f[..w.len()])
-    }
-
-    /// The exact kinematics' axial acceleration at `ë = 0`, `∫₀ˣ ∂²f[ẇ′, ẇ′] dσ` \[m/s²\], at the
-    /// arc length of `row`, from the last [`FlexState::node_velocities`].
-    pub(crate) fn axial_acceleration_at(&self, row: &AxialRow) -> f64 {
-        let ns = &self.nodes;
-        if !ns.moving {
-            return 0.0;
-        }
-        dot(&row.weights, &ns.d2[..row.weights.len()])
-    }
-
     /// Velocity-level terms of the second-order kinematics for modal speeds `ed` (after
     /// [`FlexState::update`] at the same `e`): returns `(ėᵀGė, (o×a) ėᵀGė + Σ_j e_j (ėᵀT_jė) d_j×a)`
     /// and fills `quart`. Zero for linear kinematics.
@@ -611,7 +357,7 @@ impl FlexState {
             return (0.0, Vector3::zeros());
         }
         if modes.is_exact() {
-            return self.exact_velocity(modes, ed);
+            return self.exact_velocity(ed);
         }
         self.coriolis_sums(modes, ed);
         let ax = modes.axis;
@@ -672,61 +418,6 @@ impl FlexState {
             }
             self.cor[k] = -(a1.cross(&ax) + ax.cross(&modes.directions[k]) * a2[k]);
         }
-    }
-}
-
-/// `w·d_b` and `w′·d_b` at every node of `rule`, block after block (`wb`, `sb`: `N` values per
-/// block), for modal coordinates (or speeds) `e`.
-fn block_fields(
-    rule: &AxialRule,
-    blocks: &[std::ops::Range<usize>],
-    e: &[f64],
-    wb: &mut [f64],
-    sb: &mut [f64],
-) {
-    let nn = rule.len();
-    let per_block = wb.chunks_exact_mut(nn).zip(sb.chunks_exact_mut(nn));
-    for (b, (wb, sb)) in blocks.iter().zip(per_block) {
-        for (j, k) in b.clone().enumerate() {
-            axpy(wb, e[k], &rule.values[k * nn..][..nn], j == 0);
-            axpy(sb, e[k], &rule.slopes[k * nn..][..nn], j == 0);
-        }
-    }
-}
-
-/// `Σ_b d_b (x · src_b)`: a node sum of `x` times a per-block field `src` (`N` values per block,
-/// as [`block_fields`] writes them) as a body-frame vector.
-fn block_sum(
-    blocks: &[std::ops::Range<usize>],
-    dirs: &[Vector3<f64>],
-    x: &[f64],
-    src: &[f64],
-) -> Vector3<f64> {
-    let mut v = Vector3::zeros();
-    for (b, sb) in blocks.iter().zip(src.chunks_exact(x.len())) {
-        v += dirs[b.start] * dot(x, sb);
-    }
-    v
-}
-
-/// `dst` = `∫₀^{x_i} g` at every node `x_i` of `rule` for `g` sampled at the nodes in `src`:
-/// the whole panels before the node's panel (a running sum) plus [`AxialRule::within`] over its
-/// own panel.
-fn integrate_to_nodes(rule: &AxialRule, src: &[f64], dst: &mut [f64]) {
-    const P: usize = AXIAL_POINTS_PER_PANEL;
-    let mut pre = 0.0;
-    let panels = src.chunks_exact(P).zip(dst.chunks_exact_mut(P));
-    for ((sp, dp), wts) in panels.zip(rule.weight.chunks_exact(P)) {
-        // The panel's integration matrix times its samples, column by column (fixed size: the
-        // compiler unrolls it).
-        let mut out = [pre; P];
-        for (&x, col) in sp.iter().zip(&rule.within) {
-            for (o, w) in out.iter_mut().zip(col) {
-                *o += w * x;
-            }
-        }
-        dp.copy_from_slice(&out);
-        pre += dot(wts, sp);
     }
 }
 

@@ -62,7 +62,7 @@ pub(crate) fn positions(model: &Model, data: &mut Data, q: &DVector<f64>) {
                     unreachable!("an exact parent has its sums and the attachment its row")
                 };
                 let part = &mut data.axial_partials[..pn];
-                let u = fs.axial_at(pm, row, part);
+                let u = fs.axial_at(row, part);
                 for ((att, (dk, _)), uk) in data.att[i].iter_mut().zip(&body.attachment).zip(&*part)
                 {
                     *att = dk + pm.axis * *uk;

@@ -16,16 +16,20 @@
 //! ([`AxialRule::within`]). The beam's own mass is lumped at the same nodes for the terms that
 //! involve `u` ([`crate::kane`]'s beam sums), so the kinetic energy of those terms is a sum of
 //! squares and the mass matrix stays a Gram matrix. With panels of at most 4/β_max
-//! (`modal::axial_panels`) the rule's `u` is the continuum's to about 1e-6 of the tip value
-//! inside a panel and 1e-10 at the panel ends (test
-//! `exact_rule_matches_a_fine_quadrature_of_the_exact_integrand`).
+//! (`modal::axial_panels`) and 4 nodes per panel, the rule's `u` is the continuum's to 6e-4
+//! of the tip value inside a panel (near the root, where `u` itself is small) and 1e-5 at the
+//! panel ends (test `exact_rule_matches_a_fine_quadrature_of_the_exact_integrand`, tips
+//! deflected 15 % and 8 % of the length). At 15 % that is 7e-6 of the length: three orders
+//! below what the basis leaves. 8 nodes per panel (until 2026-12-17) gave 1e-6 and 1e-10, and
+//! every validation case of `tests/reference_chain.rs` the same errors to 0.01 points of % of
+//! the peaks, at twice the cost of the node sums.
 
 use nalgebra::Vector3;
 
 use super::modal::{gauss_legendre, ModeFunction};
 
-/// Nodes per panel of the run-time rule.
-pub const AXIAL_POINTS_PER_PANEL: usize = 8;
+/// Nodes per panel of the run-time rule (a multiple of 2: the node sums run in two lanes).
+pub const AXIAL_POINTS_PER_PANEL: usize = 4;
 
 /// The run-time rule of the exact axial field of one beam.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -61,6 +65,9 @@ pub struct AxialRule {
 pub struct AxialRow {
     /// One weight per node, up to the end of the panel that holds `x` \[m\].
     pub weights: Vec<f64>,
+    /// True for the row of the whole beam (`x = L`, the quadrature weights): the sweep over
+    /// the panels that forms the node values ends with its integrals.
+    pub at_end: bool,
 }
 
 /// `(f, c)` of an inextensible beam's slope `σ² = |w′|²`: the axial strain-free integrand
@@ -134,6 +141,7 @@ impl AxialRule {
             .collect();
         rule.tip = AxialRow {
             weights: rule.weight.clone(),
+            at_end: true,
         };
         rule
     }
@@ -154,13 +162,21 @@ impl AxialRule {
             return AxialRow::default();
         }
         let h = self.panel_length;
-        let x = x.clamp(0.0, h * self.panels as f64);
+        // At the end (to rounding of the panel length): the whole beam's weights.
+        let length = h * self.panels as f64;
+        if x >= length * (1.0 - 1e-12) {
+            return self.tip.clone();
+        }
+        let x = x.max(0.0);
         let panel = ((x / h).floor() as usize).min(self.panels - 1);
         let tau = (2.0 * (x - panel as f64 * h) / h - 1.0).clamp(-1.0, 1.0);
         let (gx, _) = gauss_legendre(self.per_panel);
         let mut weights = self.weight[..panel * self.per_panel].to_vec();
         weights.extend(lagrange_integrals(&gx, tau).iter().map(|w| 0.5 * h * w));
-        AxialRow { weights }
+        AxialRow {
+            weights,
+            at_end: false,
+        }
     }
 
     /// The exact axial displacement `u(x) = ∫₀ˣ (√(1 − |w′|²) − 1) dσ` \[m\] at the arc length
@@ -221,11 +237,21 @@ mod tests {
         // Tip deflections of about 15 % of the length in y and 8 % in z.
         let e = [0.2, -0.02, 0.004, 0.1, 0.01, -0.003];
         let scale = fine_u(&all, &dirs, &e, l).abs();
-        for x in [0.0, 0.137, 0.5 * l, 0.81, l] {
+        assert_eq!(rule.panels, 2);
+        // Inside a panel the integral of the 4-node interpolant (measured 6.1e-4 of the tip
+        // value at 0.137 m, 2.1e-6 at 0.81 m); at the panel ends the Gauss rule (4.0e-7 at
+        // L/2, 1.1e-5 at L).
+        for (x, tol) in [
+            (0.0, 0.0),
+            (0.137, 1e-3),
+            (0.5 * l, 2e-5),
+            (0.81, 1e-5),
+            (l, 2e-5),
+        ] {
             let u = rule.displacement(&rule.row(x), &dirs, &e);
             let reference = fine_u(&all, &dirs, &e, x.max(1e-300));
             assert!(
-                (u - reference).abs() <= 2e-6 * scale,
+                (u - reference).abs() <= tol * scale,
                 "x = {x}: {u} vs {reference}"
             );
         }

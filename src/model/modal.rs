@@ -384,8 +384,8 @@ impl ClampedFreeMode {
 
 /// Panels of the exact kinematics' run-time rule ([`AxialRule`]) for a beam of length `length`
 /// whose highest mode has wavenumber `beta_max` [1/m]: panels of at most 4/β_max, at least two
-/// (16 nodes up to three modes per direction; `u` within about 1e-6 of its tip value inside a
-/// panel and 1e-10 at the panel ends, test `exact_rule_matches_a_fine_quadrature_of_the_exact_integrand`).
+/// (8 nodes up to three modes per direction; `u` within 6e-4 of its tip value inside a panel
+/// and 1e-5 at the panel ends, test `exact_rule_matches_a_fine_quadrature_of_the_exact_integrand`).
 pub(crate) fn axial_panels(beta_max: f64, length: f64) -> usize {
     ((beta_max * length / 4.0).ceil() as usize).max(2)
 }
