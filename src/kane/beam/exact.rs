@@ -75,12 +75,10 @@ fn integrate(within: &[Pan; P], pre: f64, g: &Pan) -> Pan {
     out
 }
 
-/// Per-node values and scratch of the exact kinematics of one beam, panel by panel. Per-mode
-/// arrays hold mode `k`'s values on panel `p` at `p·n + k`, per-block ones both blocks' at
-/// `p` (an array of both blocks; a block is the modes of one bending direction), so that a
-/// panel's values of every mode are contiguous.
+/// The constant part of [`NodeSums`]: the beam's rule, lumped masses and shapes at the nodes,
+/// panel by panel (per-mode arrays at `p·n + k`).
 #[derive(Clone, Debug, Default)]
-pub(super) struct NodeSums {
+struct PanelRule {
     /// Number of panels.
     np: usize,
     /// The panel's integration matrix ([`crate::model::AxialRule::within`]) \[m\].
@@ -97,6 +95,16 @@ pub(super) struct NodeSums {
     blocks: [Range<usize>; NB],
     block_of: Vec<usize>,
     bdir: [Vector3<f64>; NB],
+}
+
+/// Per-node values and scratch of the exact kinematics of one beam, panel by panel. Per-mode
+/// arrays hold mode `k`'s values on panel `p` at `p·n + k`, per-block ones both blocks' at
+/// `p` (an array of both blocks; a block is the modes of one bending direction), so that a
+/// panel's values of every mode are contiguous.
+#[derive(Clone, Debug, Default)]
+pub(super) struct NodeSums {
+    /// The beam's panels, masses and shapes at the nodes (constant).
+    rule: PanelRule,
     /// `w·d_b` [m] and `w′·d_b` \[-\] per panel and block, of the last update.
     wb: Vec<[Pan; NB]>,
     sb: Vec<[Pan; NB]>,
@@ -176,26 +184,28 @@ impl NodeSums {
         let v = |k: usize| vec![ZERO; k];
         let wt = panels(&rule.weight, 1, np);
         NodeSums {
-            np,
-            within: std::array::from_fn(|j| rule.within[j]),
-            m: wt
-                .iter()
-                .map(|w| w.map(|w| modes.mass_per_length * w))
-                .collect(),
-            wt,
-            x: panels(&rule.x, 1, np),
-            values: panels(&rule.values, n, np),
-            slopes: panels(&rule.slopes, n, np),
-            bdir: std::array::from_fn(|b| {
-                modes
-                    .directions
-                    .get(blocks[b].start)
-                    .copied()
-                    .filter(|_| !blocks[b].is_empty())
-                    .unwrap_or_else(Vector3::zeros)
-            }),
-            blocks,
-            block_of,
+            rule: PanelRule {
+                np,
+                within: std::array::from_fn(|j| rule.within[j]),
+                m: wt
+                    .iter()
+                    .map(|w| w.map(|w| modes.mass_per_length * w))
+                    .collect(),
+                wt,
+                x: panels(&rule.x, 1, np),
+                values: panels(&rule.values, n, np),
+                slopes: panels(&rule.slopes, n, np),
+                bdir: std::array::from_fn(|b| {
+                    modes
+                        .directions
+                        .get(blocks[b].start)
+                        .copied()
+                        .filter(|_| !blocks[b].is_empty())
+                        .unwrap_or_else(Vector3::zeros)
+                }),
+                blocks,
+                block_of,
+            },
             wb: vec![[ZERO; NB]; np],
             sb: vec![[ZERO; NB]; np],
             c: v(np),
@@ -266,16 +276,7 @@ impl FlexState {
         let n = modes.len();
         let (ax, o) = (modes.axis, modes.origin);
         let NodeSums {
-            np,
-            within,
-            wt,
-            x,
-            m,
-            values,
-            slopes,
-            blocks,
-            block_of,
-            bdir,
+            rule: rl,
             wb,
             sb,
             c,
@@ -308,12 +309,12 @@ impl FlexState {
             zero(acc);
         }
         let (mut pre_f, mut su, mut q, mut sx) = (0.0, 0.0, 0.0, 0.0);
-        for p in 0..*np {
-            let (vals, slps) = (&values[p * n..][..n], &slopes[p * n..][..n]);
+        for p in 0..rl.np {
+            let (vals, slps) = (&rl.values[p * n..][..n], &rl.slopes[p * n..][..n]);
             let (wbp, sbp) = (&mut wb[p], &mut sb[p]);
             // w·d_b and w′·d_b, block by block, and |w′|².
             let mut s2 = ZERO;
-            for ((b, wo), so) in blocks.iter().zip(wbp.iter_mut()).zip(sbp.iter_mut()) {
+            for ((b, wo), so) in rl.blocks.iter().zip(wbp.iter_mut()).zip(sbp.iter_mut()) {
                 let (wv, sv) = block_fields(b, vals, slps, e);
                 for i in 0..P {
                     s2[i] += sv[i] * sv[i];
@@ -330,8 +331,8 @@ impl FlexState {
                 }
             }
             // u, x + u and its sums.
-            let (wp, xp, mp) = (&wt[p], &x[p], &m[p]);
-            let u = integrate(within, pre_f, &fp);
+            let (wp, xp, mp) = (&rl.wt[p], &rl.x[p], &rl.m[p]);
+            let u = integrate(&rl.within, pre_f, &fp);
             pre_f += pdot(wp, &fp);
             let xup: Pan = std::array::from_fn(|i| xp[i] + u[i]);
             let mu = pmul(mp, &u);
@@ -349,11 +350,11 @@ impl FlexState {
             );
             let per_mode = gp.iter_mut().zip(up.iter_mut()).zip(mup.iter_mut());
             for (((g, uk), muk), ((sk, pr), &bi)) in
-                per_mode.zip(slps.iter().zip(pre.iter_mut()).zip(block_of.iter()))
+                per_mode.zip(slps.iter().zip(pre.iter_mut()).zip(rl.block_of.iter()))
             {
                 let sbb = &sbp[bi];
                 *g = std::array::from_fn(|i| -cp[i] * sbb[i] * sk[i]);
-                *uk = integrate(within, *pr, g);
+                *uk = integrate(&rl.within, *pr, g);
                 *pr += pdot(wp, g);
                 *muk = pmul(mp, uk);
             }
@@ -388,14 +389,14 @@ impl FlexState {
         }
         for k in 0..n {
             let (eps, al) = (s_eps[k], s_al[k]);
-            let z = o * eps + ax * s_zx[k] + block_vector(bdir, &s_zb[k]);
+            let z = o * eps + ax * s_zx[k] + block_vector(&rl.bdir, &s_zb[k]);
             let (dk, y) = (modes.directions[k], self.y[k]);
             self.et[k] = modes.first_moment[k] + ax * eps;
             self.hk[k] = self.hk0[k] + y.cross(&dk) + ax.cross(&dk) * al + z.cross(&ax);
             self.w[k] = self.w0[k] + dk * (y + ax * al).transpose() + ax * z.transpose();
             self.trw[k] = self.trw0[k] + y.dot(&dk) + ax.dot(&z);
         }
-        let v1 = block_vector(bdir, s_b);
+        let v1 = block_vector(&rl.bdir, s_b);
         let pu = (o * su + ax * sx) * ax.transpose();
         let du = v1 * ax.transpose() + ax * v1.transpose() + ax * ax.transpose() * q;
         (su, pu, du)
@@ -417,14 +418,7 @@ impl FlexState {
     /// every exact body before its children and before [`FlexState::velocity_terms`].
     pub(crate) fn node_velocities(&mut self, modes: &BeamModes, ed: &[f64]) {
         let NodeSums {
-            np,
-            within,
-            wt,
-            m,
-            values,
-            slopes,
-            blocks,
-            bdir,
+            rule: rl,
             wb,
             sb,
             c,
@@ -456,11 +450,11 @@ impl FlexState {
             zero(acc);
         }
         let (mut pre, mut smnu, mut snx) = (0.0, 0.0, 0.0);
-        for p in 0..*np {
-            let (vals, slps) = (&values[p * n..][..n], &slopes[p * n..][..n]);
+        for p in 0..rl.np {
+            let (vals, slps) = (&rl.values[p * n..][..n], &rl.slopes[p * n..][..n]);
             let (wbp, sbp) = (&wb[p], &sb[p]);
             let (mut sd2, mut ps) = (ZERO, ZERO);
-            for ((b, sbb), wo) in blocks.iter().zip(sbp).zip(wdb.iter_mut()) {
+            for ((b, sbb), wo) in rl.blocks.iter().zip(sbp).zip(wdb.iter_mut()) {
                 let (wv, sv) = block_fields(b, vals, slps, ed);
                 for i in 0..P {
                     sd2[i] += sv[i] * sv[i];
@@ -478,10 +472,10 @@ impl FlexState {
             let cp = &c[p];
             let d2p: Pan =
                 std::array::from_fn(|i| -cp[i] * sd2[i] - cp[i] * cp[i] * cp[i] * ps[i] * ps[i]);
-            let nu = integrate(within, pre, &d2p);
-            pre += pdot(&wt[p], &d2p);
-            let mnu = pmul(&m[p], &nu);
-            let mud = pmul(&m[p], &ud);
+            let nu = integrate(&rl.within, pre, &d2p);
+            pre += pdot(&rl.wt[p], &d2p);
+            let mnu = pmul(&rl.m[p], &nu);
+            let mud = pmul(&rl.m[p], &ud);
             smnu += psum(&mnu);
             snx += pdot(&mnu, &xu[p]);
             for (sv, w) in s_b.iter_mut().zip(wbp) {
@@ -499,11 +493,11 @@ impl FlexState {
         }
         for k in 0..n {
             self.quart[k] = s_eps[k];
-            let cor_b = block_vector(bdir, &s_zb[k]);
+            let cor_b = block_vector(&rl.bdir, &s_zb[k]);
             self.cor[k] = ax.cross(&modes.directions[k]) * s_al[k] + cor_b.cross(&ax);
         }
         *nu_end = pre;
-        let nr = o * smnu + ax * snx + block_vector(bdir, s_b);
+        let nr = o * smnu + ax * snx + block_vector(&rl.bdir, s_b);
         *gdd = -smnu;
         *tv = ax.cross(&nr);
     }
