@@ -36,7 +36,7 @@
 //! The exact kinematics (the default, [`crate::model::BeamKinematics::Exact`]) replaces
 //! `−½ eᵀH(x)e` by `u(x) = ∫₀ˣ (√(1 − |w′|²) − 1) dσ` and `−a (He)_k` by `a U_k(x)`,
 //! `U_k = ∂u/∂e_k`. Those are evaluated at the nodes `x_i` of the beam's
-//! [`crate::model::AxialRule`] ([`NodeSums`]), and every sum above that involves them becomes a
+//! [`crate::model::AxialRule`] ([`NodeSums`], in `beam/exact.rs`), and every sum above that involves them becomes a
 //! sum over the nodes with the beam's mass lumped there, `m_i = ρ w_i` (the linear parts keep
 //! the build-time integrals): `O(nodes × n²)` per evaluation, and the kinetic energy of the
 //! lumped terms is a sum of squares, so `r` and the mass matrix are Gram matrices.
@@ -295,10 +295,7 @@ impl FlexState {
         // `cross_pairs` holds every (j, k ≥ j) once: all of r is written.
         let (r, r0) = (self.r.as_mut_slice(), self.r0.as_slice());
         for (&(j, k), &b) in qf.cross_pairs.iter().zip(&self.cross) {
-            r[j + k * n] = r0[j + k * n] + b;
-            if k != j {
-                r[k + j * n] = r0[k + j * n] + b;
-            }
+            set_modal_mass(r, r0, n, (j, k), b);
         }
         q4sum
     }
@@ -419,6 +416,14 @@ impl FlexState {
             self.cor[k] = -(a1.cross(&ax) + ax.cross(&modes.directions[k]) * a2[k]);
         }
     }
+}
+
+/// `r_jk = r_kj = r0_jk + b` in the column-major `n × n` modal mass `r` (its constant part
+/// `r0`): the configuration-dependent part `b` of a pair of modes, symmetric.
+#[inline(always)]
+fn set_modal_mass(r: &mut [f64], r0: &[f64], n: usize, (j, k): (usize, usize), b: f64) {
+    r[j + k * n] = r0[j + k * n] + b;
+    r[k + j * n] = r0[k + j * n] + b;
 }
 
 /// The inertia tensor about the body origin \[kg·m²\] of the deformed body with rigid inertia

@@ -19,7 +19,7 @@ use std::ops::Range;
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::FlexState;
+use super::{set_modal_mass, FlexState};
 use crate::model::axial::{self, AXIAL_POINTS_PER_PANEL as P};
 use crate::model::{AxialRow, BeamModes};
 
@@ -382,9 +382,7 @@ impl FlexState {
         let (r, r0) = (self.r.as_mut_slice(), self.r0.as_slice());
         for k in 0..n {
             for j in 0..=k {
-                let b = s_r[j + k * n];
-                r[j + k * n] = r0[j + k * n] + b;
-                r[k + j * n] = r0[k + j * n] + b;
+                set_modal_mass(r, r0, n, (j, k), s_r[j + k * n]);
             }
         }
         for k in 0..n {
