@@ -1,5 +1,5 @@
 //! Cost of what an implicit step asks of a robot, per call, on the paper's robot with the
-//! defaults (`paper_flex_defaults.yaml`: second-order kinematics, 3 clamped-mass modes per
+//! defaults (`paper_flex_defaults.yaml`: exact kinematics, 3 clamped-mass modes per
 //! direction, 18 coordinates, first-order state of 36) and on the flexible UR5
 //! (`ur5_flex_links.yaml`, 20 coordinates):
 //!

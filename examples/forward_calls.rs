@@ -4,10 +4,10 @@
 //! counts and prints the difference per call), where wall time on a shared machine is too noisy
 //! to resolve a few per cent.
 //!
-//! Models: `paper` (the paper robot built in code, second-order kinematics, 2 modes per
+//! Models: `paper` (the paper robot built in code, the default exact kinematics, 2 modes per
 //! direction, as the bench `forward_dynamics/paper`), `paper_files` (its files: the paper's
-//! linear model), `paper_defaults` (`paper_flex_defaults.yaml`: second-order, 3 clamped-mass
-//! modes per direction), `ur5_rigid`, `ur5_flexible_joints_links`.
+//! linear model), `paper_defaults` (`paper_flex_defaults.yaml`: exact kinematics, 3
+//! clamped-mass modes per direction), `ur5_rigid`, `ur5_flexible_joints_links`.
 //!
 //! Run: `cargo run --release --example forward_calls -- <model> [calls]` (default 100 000);
 //! prints the mean wall time per call [µs].
