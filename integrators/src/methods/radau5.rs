@@ -28,13 +28,29 @@
 //! in the contraction: the forward form applies M(q_s)⁻¹ exactly and is only off by
 //! (M⁻¹ − M_s⁻¹)·K/c² on the stiff coordinates, the residual form is off by M_s − M on every
 //! coordinate, so it converges only while M changes little over a step. The matrices therefore
-//! take M at the predicted middle stage of the step that makes the Jacobian, and keep it with
-//! the Jacobian: both are renewed when a step's Newton contraction exceeds `thet` (the RADAU5
-//! test, which a stale M trips as a stale Jacobian does), so M is part of the Jacobian that is
-//! reused across steps (the brakes-on chart run: 6 % fewer instructions than with one M per
-//! attempt, at the same steps and error). A step whose residual iteration contracts slower than
-//! θ = 0.3 or fails restarts with forward-dynamics stages, which the next 1, 2, 4, … 64 steps
-//! keep (reset by a step whose residual iteration contracts well).
+//! take M at the predicted middle stage of the step that makes the Jacobian (in both forms: the
+//! forward form's error term (M⁻¹ − M_s⁻¹)·K/c² is smallest there too; on the fall of the chart,
+//! 10 % fewer instructions than with M at the step start, below), and keep it with the
+//! Jacobian: both are renewed when a step's Newton contraction exceeds `thet` (the RADAU5 test,
+//! which a stale M trips as a stale Jacobian does), so M is part of the Jacobian that is reused
+//! across steps (the brakes-on chart run: 6 % fewer instructions than with one M per attempt, at
+//! the same steps and error). A step whose residual iteration contracts slower than θ = 0.5 or
+//! fails restarts with forward-dynamics stages, which the next 1, 2, 4, … 64 steps keep (reset
+//! by a step whose residual iteration contracts well).
+//!
+//! Measured on the chart's fall (`scripts/instructions.py`, the plain run and rtol 1e-2, atol
+//! 1e-3): M at the step start in the forward form and a switch at θ = 0.3 took 874.2 and
+//! 593.7 M instructions; M at the middle stage 809.3 and 527.9 M; with the switch at 0.5, 787.8
+//! and 506.0 M (at 0.15: 839.4 and 531.5 M). Brakes on, where nearly every stage is a residual,
+//! is unchanged (460.5 and 191.3 M). Tried and not kept: renewing M at the current iterate when
+//! the contraction is slow (816.1 and 516.9 M; 807.4 and 565.7 M when only in the residual
+//! form), `thet` 0.01 or 0.1 (837.1 / 510.5 and 1043.3 / 599.3 M), no step growth after 3 or
+//! more Newton iterations (within ±4 %, either way), f at the new point from the collocation in
+//! the forward form too (801.7 and 496.1 M), and the missing parts of the tangents: differencing
+//! the whole force for K and C (more Newton failures, 90 against 52 at rtol 1e-2). At the
+//! chart's states the linear-elastic tangents' missing terms (gyroscopic, geometric stiffness,
+//! ∂M/∂q·a) bound the linearized contraction by 0.01–0.08 at h = 5–30 ms, where the iteration
+//! contracts by 0.05–0.5: the rest is the change of the Jacobian and of M over the step.
 //!
 //! As in RADAU5 the user tolerances are transformed: rtol' = 0.1·rtol^(2/3),
 //! atol' = rtol'·atol/rtol. One "factorization" counts the pair (real + complex) as RADAU5's NDEC.
@@ -340,7 +356,7 @@ fn mat_vec(a: &DMatrix<f64>, x: &[f64], out: &mut [f64]) {
 
 /// The Newton contraction rate above which a step in the residual form switches to
 /// forward-dynamics stages ([`Radau5::leave_residual_form`]).
-const RESIDUAL_THETA_MAX: f64 = 0.3;
+const RESIDUAL_THETA_MAX: f64 = 0.5;
 
 /// Row `i` of the stage-`s` derivative that the transformed stage increments `w` imply:
 /// (A⁻¹z/h)_s = (T·Λ·w/h)_s with `(fac1, alphn, betan) = (γ̂, α̂, β̂)/h` (Λ as in the module
@@ -392,8 +408,6 @@ pub struct Radau5 {
     residual_supported: bool,
     /// Whether the current step evaluates its stages as residuals (module docs).
     use_residual: bool,
-    /// The matrices' M (residual form) is current: made with the Jacobian, in this form.
-    mass_valid: bool,
     /// Steps still to take with forward-dynamics stages after the residual form converged
     /// slowly, and the length of the next such pause (doubled each time, reset by a step
     /// whose residual iteration contracts well).
@@ -443,7 +457,6 @@ impl Radau5 {
             lin: Linear::new(0, None),
             residual_supported: false,
             use_residual: false,
-            mass_valid: false,
             forward_steps_left: 0,
             forward_pause: 1,
             stage: [e(), e(), e(), e()],
@@ -508,7 +521,6 @@ impl Radau5 {
         sys: &mut SystemHandle<'_>,
         h: f64,
     ) -> Result<bool, IntegratorError> {
-        let fresh_jac = !self.jac_valid;
         if !self.jac_valid {
             let lin = &mut self.lin;
             match lin.reduced {
@@ -518,27 +530,20 @@ impl Radau5 {
                 Some(m) => {
                     lin.q.copy_from(&self.y.rows(0, m));
                     lin.v.copy_from(&self.y.rows(m, m));
-                    if !self.use_residual {
-                        sys.mass_matrix(self.t, &lin.q, &mut lin.mass)?;
-                    }
                     sys.tangents(self.t, &lin.q, &lin.v, &mut lin.stiff, &mut lin.damp)?;
+                    // M at the predicted middle stage (c₂ ≈ 0.64) of the step that makes the
+                    // Jacobian: either form's contraction is set by how far the stages' M(q_s)
+                    // are from the M of the matrices (module docs), and a contraction past
+                    // `thet` renews both.
+                    let q = &mut self.stage[0];
+                    for i in 0..m {
+                        q[i] = self.y[i] + self.z[1][i];
+                    }
+                    sys.mass_matrix(self.t + self.k.c2 * h, q, &mut lin.mass)?;
                 }
             }
             self.jac_valid = true;
             self.caljac = true;
-            self.lu_valid = false;
-        }
-        if self.use_residual && (fresh_jac || !self.mass_valid) {
-            self.mass_valid = true;
-            // M at the predicted middle stage (c₂ ≈ 0.64) of the step that makes the Jacobian: the
-            // residual form's contraction is set by how far M(q_s) is from the M of the matrices,
-            // and a contraction past `thet` renews both.
-            let m = self.n / 2;
-            let q = &mut self.stage[0];
-            for i in 0..m {
-                q[i] = self.y[i] + self.z[1][i];
-            }
-            sys.mass_matrix(self.t + self.k.c2 * h, q, &mut self.lin.mass)?;
             self.lu_valid = false;
         }
         if !self.lu_valid || self.lu_h != h {
@@ -1014,11 +1019,7 @@ impl Integrator for Radau5 {
     ) -> Result<StepOutcome, IntegratorError> {
         let h = step.h;
         self.update_scale();
-        let use_residual = self.residual_supported && self.forward_steps_left == 0;
-        if use_residual != self.use_residual {
-            self.mass_valid = false;
-        }
-        self.use_residual = use_residual;
+        self.use_residual = self.residual_supported && self.forward_steps_left == 0;
         self.starting_values(h);
         if !self.prepare_linear_systems(sys, h)? {
             self.reject = true;
