@@ -237,19 +237,19 @@ impl Linear {
             }
             Some(m) => {
                 let (mm, kk, cc) = (&self.mass, &self.stiff, &self.damp);
+                debug_assert_eq!(mm.len(), m * m);
                 let inv1 = 1.0 / fac1;
-                let e1 = self.real.matrix_mut();
-                for j in 0..m {
-                    for i in 0..m {
-                        e1[(i, j)] = fac1 * mm[(i, j)] + cc[(i, j)] + kk[(i, j)] * inv1;
-                    }
-                }
                 let invc = Complex::new(1.0, 0.0) / c;
-                let e2 = self.complex.matrix_mut();
-                for j in 0..m {
-                    for i in 0..m {
-                        e2[(i, j)] = c * mm[(i, j)] + invc * kk[(i, j)] + cc[(i, j)];
-                    }
+                // Entry by entry on the column-major storage (all four are m × m), without a
+                // bounds check per (i, j).
+                let mkc = mm.as_slice().iter().zip(kk.as_slice()).zip(cc.as_slice());
+                let e1 = self.real.matrix_mut().as_mut_slice();
+                for (e, ((&mij, &kij), &cij)) in e1.iter_mut().zip(mkc.clone()) {
+                    *e = fac1 * mij + cij + kij * inv1;
+                }
+                let e2 = self.complex.matrix_mut().as_mut_slice();
+                for (e, ((&mij, &kij), &cij)) in e2.iter_mut().zip(mkc) {
+                    *e = c * mij + invc * kij + cij;
                 }
             }
         }
