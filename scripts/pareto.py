@@ -18,7 +18,9 @@ One invocation on one machine:
   (robots/paper/paper_flex.yaml without its modelling options, so flexkane's defaults apply) with
   1-3 modes per direction, integrators radau5, dopri5, generalized-alpha, hht-alpha at a few
   tolerances / steps, and the plain defaults run (no integrator options), marked. Wall time =
-  `wall_time` of its summary.json.
+  `wall_time − output_time` of its summary.json: the run without the output samples' energy and
+  states.csv rows, as MuJoCo's loop is timed without its samples' kinematics (binaries older
+  than the `output_time` field: `wall_time`).
 * Score: the worst deviation of link 2's tip deflection (components y and z, each in % of its
   own peak in the reference; a component whose peak is below 1e-3 of the other's, e.g. y in the
   planar brakes-on case, is left out) from tests/fixtures/reference/<case>.csv, over 10 s for
@@ -303,7 +305,10 @@ def run_flexkane(exe, scen, opts, out, prefix=()):
     stop = s.get("stop") or {}
     note = "" if p.returncode == 0 else (f"exit {p.returncode}: {stop.get('kind', '')} at t = "
                                          f"{s.get('final_time', float('nan')):.3g} s (wall time of the run up to there)")
-    return float(s["wall_time"]), series["t"], series, note
+    # The integration alone: MuJoCo's timed loop leaves its samples' kinematics out, so the
+    # output samples' energy and states.csv rows are left out here (`output_time`, which older
+    # binaries do not write).
+    return float(s["wall_time"]) - float(s.get("output_time", 0.0)), series["t"], series, note
 
 
 # ----------------------------------------------------------------------------------------------
@@ -460,7 +465,7 @@ def write_outputs(results, args, exe, mj_version, total):
           "Error: worst deviation of link 2's tip deflection (y and z, each in % of its reference peak; "
           "a component with no peak, y in the brakes-on case, left out) from the converged reference "
           "`tests/fixtures/reference/<case>.csv`. Wall time: MuJoCo the mj_step loop for 10 s; "
-          "flexkane `wall_time` of summary.json. **defaults** = `flexkane simulate` with no integrator options.",
+          "flexkane `wall_time − output_time` of summary.json (the run without its output samples' energy and states.csv rows, as MuJoCo's loop is timed without its samples' kinematics). **defaults** = `flexkane simulate` with no integrator options.",
           ""]
     for key, r in results.items():
         title = {"locked": "Brakes on (`paper_locked_g1`), 10 s",

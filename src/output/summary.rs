@@ -30,6 +30,12 @@ pub struct Summary {
     pub integrator: IntegratorStats,
     /// Wall-clock time of the run \[s\] (simulation and output, not model loading).
     pub wall_time: f64,
+    /// Of `wall_time`, the part spent on the output samples \[s\]: their energy and their
+    /// `states.csv` rows (`simulate`; 0 where not measured). The integration alone took
+    /// `wall_time − output_time`, which is what `scripts/pareto.py` compares with MuJoCo's
+    /// stepping loop (that loop leaves its samples' kinematics out).
+    #[serde(default)]
+    pub output_time: f64,
     /// Simulated time reached \[s\]: the requested end time, or where the run stopped.
     pub final_time: f64,
     /// Why the run ended.
@@ -75,6 +81,7 @@ impl Summary {
             model: ModelCounts::of(model),
             integrator: IntegratorStats::default(),
             wall_time: 0.0,
+            output_time: 0.0,
             final_time: 0.0,
             stop: StopReason::Completed,
             energy_drift: None,

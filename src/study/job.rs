@@ -113,8 +113,10 @@ fn run_model(
     }
     let mut energy_data = Data::new(model);
     let mut energy_error = None;
+    let mut output_time = 0.0;
     let result = sim.advance_to_with(t_end, &mut |sample| {
         if sample.on_grid {
+            let written = Instant::now();
             let energy = match kane::energy(model, &mut energy_data, sample.q, sample.v) {
                 Ok(e) => e.total,
                 Err(e) => {
@@ -132,6 +134,7 @@ fn run_model(
                 write_error = Some(e);
                 return Flow::Stop;
             }
+            output_time += written.elapsed().as_secs_f64();
             if let Some(p) = opts.progress.as_mut() {
                 p(sample.t, t_end);
             }
@@ -161,6 +164,7 @@ fn run_model(
     let mut summary = Summary::new(inputs, model);
     summary.integrator = IntegratorStats::from(&result.stats);
     summary.wall_time = wall_time;
+    summary.output_time = output_time;
     summary.final_time = result.t;
     summary.stop = result.status.clone();
     if let Some(m) = monitor {

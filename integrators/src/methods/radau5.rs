@@ -46,7 +46,10 @@
 //! the contraction is slow (816.1 and 516.9 M; 807.4 and 565.7 M when only in the residual
 //! form), `thet` 0.01 or 0.1 (837.1 / 510.5 and 1043.3 / 599.3 M), no step growth after 3 or
 //! more Newton iterations (within ±4 %, either way), f at the new point from the collocation in
-//! the forward form too (801.7 and 496.1 M), and the missing parts of the tangents: differencing
+//! the forward form too (801.7 and 496.1 M), a symmetric LDLᵀ of the reduced matrices instead of
+//! the LU (half the multiply-adds, but at m = 18 the same instructions, 29.8 against 29.2
+//! thousand per real-and-complex pair: both are 153 short column updates, whose loop overhead
+//! dominates), and the missing parts of the tangents: differencing
 //! the whole force for K and C (more Newton failures, 90 against 52 at rtol 1e-2). At the
 //! chart's states the linear-elastic tangents' missing terms (gyroscopic, geometric stiffness,
 //! ∂M/∂q·a) bound the linearized contraction by 0.01–0.08 at h = 5–30 ms, where the iteration
