@@ -48,7 +48,7 @@ def run(exe, scen, opts, out):
     counts = os.path.join(out, "callgrind.out")
     os.makedirs(out, exist_ok=True)
     prefix = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={counts}"]
-    _, t, series, note = pareto.run_flexkane(exe, scen, opts, out, prefix)
+    _, t, series, note, _ = pareto.run_flexkane(exe, scen, opts, out, prefix)
     if t is None or note:
         raise SystemExit(f"{exe} simulate {scen} under valgrind failed: {note}")
     with open(counts) as f:

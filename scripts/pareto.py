@@ -285,14 +285,16 @@ def flexkane_settings(quick):
 
 
 def run_flexkane(exe, scen, opts, out, prefix=()):
-    """(wall time, t, columns, note) of one `flexkane simulate` run; `prefix` goes before the
-    binary (a wrapper such as valgrind, scripts/instructions.py)."""
+    """(wall time, t, columns, note, total wall time) of one `flexkane simulate` run: the wall
+    time without the output samples (`wall_time − output_time`), the total with them
+    (`wall_time`); `prefix` goes before the binary (a wrapper such as valgrind,
+    scripts/instructions.py)."""
     cmd = list(prefix) + [exe, "simulate", scen, "--out", out, "--no-plots", "--quiet"] + opts
     p = subprocess.run(cmd, capture_output=True, text=True)
     summ = os.path.join(out, "summary.json")
     states = os.path.join(out, "states.csv")
     if not os.path.exists(summ) or not os.path.exists(states):
-        return None, None, None, (p.stderr.strip().splitlines() or ["no output"])[-1]
+        return None, None, None, (p.stderr.strip().splitlines() or ["no output"])[-1], None
     with open(summ) as f:
         s = json.load(f)
     with open(states) as f:
@@ -300,7 +302,7 @@ def run_flexkane(exe, scen, opts, out, prefix=()):
     try:
         data = np.loadtxt(states, delimiter=",", skiprows=1, ndmin=2)
     except ValueError:
-        return None, None, None, "unreadable states.csv"
+        return None, None, None, "unreadable states.csv", None
     series = {h: data[:, i] for i, h in enumerate(header)}
     stop = s.get("stop") or {}
     note = "" if p.returncode == 0 else (f"exit {p.returncode}: {stop.get('kind', '')} at t = "
@@ -308,7 +310,8 @@ def run_flexkane(exe, scen, opts, out, prefix=()):
     # The integration alone: MuJoCo's timed loop leaves its samples' kinematics out, so the
     # output samples' energy and states.csv rows are left out here (`output_time`, which older
     # binaries do not write).
-    return float(s["wall_time"]) - float(s.get("output_time", 0.0)), series["t"], series, note
+    total = float(s["wall_time"])
+    return total - float(s.get("output_time", 0.0)), series["t"], series, note, total
 
 
 # ----------------------------------------------------------------------------------------------
@@ -380,16 +383,17 @@ def main(argv=None):
         for m in modes:
             scen = scenario(tmp, case, m)
             for label, opts in flexkane_settings(args.quick):
-                fk.append(dict(modes=m, label=label, opts=opts, scen=scen, walls=[], err=None, note=""))
+                fk.append(dict(modes=m, label=label, opts=opts, scen=scen, walls=[], totals=[], err=None, note=""))
         for r in range(args.repeat):
             for e in fk:
                 out = os.path.join(tmp, "run")
-                wall, t, series, note = run_flexkane(exe, e["scen"], e["opts"], out)
+                wall, t, series, note, total = run_flexkane(exe, e["scen"], e["opts"], out)
                 shutil.rmtree(out, ignore_errors=True)
                 e["note"] = note or ""
                 if wall is None:
                     continue
                 e["walls"].append(wall)
+                e["totals"].append(total)
                 if e["err"] is None:
                     s = score(ref, horizon, t, series)
                     e["err"] = s
@@ -414,7 +418,9 @@ def main(argv=None):
         for e in fk:
             entries.append(dict(engine="flexkane", setting=f"{e['modes']} modes/dir, {e['label']}",
                                 modes=e["modes"], label=e["label"], defaults=e["label"] == "defaults",
-                                wall=min(e["walls"]) if e["walls"] else None, err=e["err"], note=e["note"]))
+                                wall=min(e["walls"]) if e["walls"] else None, err=e["err"],
+                                note="; ".join(x for x in (e["note"], f"{min(e['totals']):.3g} s with the output"
+                                                           if e["totals"] else "") if x)))
         results[key] = dict(case=case, horizon=horizon, entries=entries)
     total = time.perf_counter() - t_start
     for r in results.values():
@@ -465,7 +471,7 @@ def write_outputs(results, args, exe, mj_version, total):
           "Error: worst deviation of link 2's tip deflection (y and z, each in % of its reference peak; "
           "a component with no peak, y in the brakes-on case, left out) from the converged reference "
           "`tests/fixtures/reference/<case>.csv`. Wall time: MuJoCo the mj_step loop for 10 s; "
-          "flexkane `wall_time − output_time` of summary.json (the run without its output samples' energy and states.csv rows, as MuJoCo's loop is timed without its samples' kinematics). **defaults** = `flexkane simulate` with no integrator options.",
+          "flexkane `wall_time − output_time` of summary.json (the run without its output samples' energy and states.csv rows, as MuJoCo's loop is timed without its samples' kinematics; the note gives the best `wall_time`, output included). **defaults** = `flexkane simulate` with no integrator options.",
           ""]
     for key, r in results.items():
         title = {"locked": "Brakes on (`paper_locked_g1`), 10 s",
