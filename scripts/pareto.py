@@ -387,13 +387,13 @@ def main(argv=None):
         for r in range(args.repeat):
             for e in fk:
                 out = os.path.join(tmp, "run")
-                wall, t, series, note, total = run_flexkane(exe, e["scen"], e["opts"], out)
+                wall, t, series, note, with_output = run_flexkane(exe, e["scen"], e["opts"], out)
                 shutil.rmtree(out, ignore_errors=True)
                 e["note"] = note or ""
                 if wall is None:
                     continue
                 e["walls"].append(wall)
-                e["totals"].append(total)
+                e["totals"].append(with_output)
                 if e["err"] is None:
                     s = score(ref, horizon, t, series)
                     e["err"] = s
