@@ -51,25 +51,48 @@ fn bench(c: &mut Criterion) {
     }
     let mut alloc = Allocator::new(cfg).unwrap();
     let t = 0.4;
+    // Each tick at a new state, as in a run: two states a hair apart (time and coordinates), in
+    // turn, so that no dynamics call reuses the position pass its `Data` kept from the tick
+    // before (`kane::Data`).
+    let mut q2 = q.clone();
+    q2[0] += 1e-9;
+    let states = [(t, q.clone()), (t + 1e-9, q2)];
+    let mut metered: Vec<(f64, Measurement, RefSample)> = states
+        .iter()
+        .map(|(ti, qi)| {
+            let mut m = Measurement::new(&model, Sensing::Motor);
+            m.update(&model, &map, *ti, qi, &v);
+            let mut r = RefSample::zeros(nj);
+            reference.sample(*ti, &mut r);
+            (*ti, m, r)
+        })
+        .collect();
     let mut g = c.benchmark_group("control_tick_ur5");
+    let mut k = 0;
     g.bench_function("tick: measurement + flexible feedforward + QP", |b| {
         b.iter(|| {
-            meas.update(&model, &map, t, &q, &v);
-            reference.sample(t, &mut sample);
-            ff.compute(t, &reference, &sample, &meas, &mut desired)
+            k ^= 1;
+            let (ti, qi) = &states[k];
+            meas.update(&model, &map, *ti, qi, &v);
+            reference.sample(*ti, &mut sample);
+            ff.compute(*ti, &reference, &sample, &meas, &mut desired)
                 .unwrap();
             black_box(alloc.allocate(&desired, 1e-3, &mut u));
         })
     });
     g.bench_function("flexible feedforward alone", |b| {
         b.iter(|| {
-            ff.compute(t, &reference, &sample, &meas, black_box(&mut desired))
+            k ^= 1;
+            let (ti, m, r) = &mut metered[k];
+            ff.compute(*ti, &reference, r, m, black_box(&mut desired))
                 .unwrap()
         })
     });
     g.bench_function("computed torque alone", |b| {
         b.iter(|| {
-            ct.compute(t, &reference, &sample, &meas, black_box(&mut desired))
+            k ^= 1;
+            let (ti, m, r) = &mut metered[k];
+            ct.compute(*ti, &reference, r, m, black_box(&mut desired))
                 .unwrap()
         })
     });

@@ -29,6 +29,7 @@ fn bench_inverse(
 ) {
     c.bench_function(id, |b| {
         b.iter(|| {
+            data.invalidate_positions();
             kane::inverse_dynamics(model, data, black_box(q), black_box(v), black_box(a)).unwrap();
         })
     });
@@ -63,6 +64,7 @@ fn bench(c: &mut Criterion) {
         let (q, v, tau) = common::bench_state(&model);
         c.bench_function(&format!("forward_dynamics/{name}"), |b| {
             b.iter(|| {
+                data.invalidate_positions();
                 kane::forward_dynamics(
                     &model,
                     &mut data,
@@ -92,6 +94,7 @@ fn bench(c: &mut Criterion) {
     let (q, v, tau) = common::bench_state(&model);
     c.bench_function("forward_dynamics/paper", |b| {
         b.iter(|| {
+            data.invalidate_positions();
             kane::forward_dynamics(
                 &model,
                 &mut data,
@@ -110,6 +113,7 @@ fn bench(c: &mut Criterion) {
         let (q, v, tau) = common::bench_state(&model);
         group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter(|| {
+                data.invalidate_positions();
                 kane::forward_dynamics(
                     &model,
                     &mut data,
@@ -145,6 +149,7 @@ fn bench(c: &mut Criterion) {
         let (q, v, tau) = common::bench_state(model);
         group.bench_function(BenchmarkId::new("composite", name), |b| {
             b.iter(|| {
+                data.invalidate_positions();
                 kane::forward_dynamics(
                     model,
                     &mut data,
@@ -157,6 +162,7 @@ fn bench(c: &mut Criterion) {
         });
         group.bench_function(BenchmarkId::new("aba", name), |b| {
             b.iter(|| {
+                data.invalidate_positions();
                 kane::forward_dynamics_aba(
                     model,
                     &mut data,
@@ -170,6 +176,7 @@ fn bench(c: &mut Criterion) {
         });
         group.bench_function(BenchmarkId::new("rhs_only", name), |b| {
             b.iter(|| {
+                data.invalidate_positions();
                 kane::generalized_forces(
                     model,
                     &mut data,

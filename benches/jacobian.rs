@@ -54,12 +54,22 @@ fn bench(c: &mut Criterion) {
         let mut data = flexkane::kane::Data::new(&model);
         group.bench_function("forward_dynamics", |b| {
             b.iter(|| {
+                data.invalidate_positions();
                 flexkane::kane::forward_dynamics(&model, &mut data, black_box(&q), &v, &tau)
                     .unwrap();
             })
         });
         group.bench_function("f", |b| {
-            b.iter(|| handle.rhs(0.0, black_box(&y), &mut dy).unwrap())
+            // Two states a hair apart, in turn: the robot's `Data` would otherwise keep the
+            // position pass of the last call at the same state and skip it.
+            let mut y2 = y.clone();
+            y2[0] += 1e-9;
+            let ys = [y.clone(), y2];
+            let mut k = 0;
+            b.iter(|| {
+                k ^= 1;
+                handle.rhs(0.0, black_box(&ys[k]), &mut dy).unwrap()
+            })
         });
         group.bench_function("jacobian", |b| {
             b.iter(|| {

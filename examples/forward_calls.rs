@@ -53,6 +53,8 @@ fn main() {
     let mut data = Data::new(&model);
     let start = std::time::Instant::now();
     for _ in 0..calls {
+        // Each call at the same state does the whole work, the position pass included.
+        data.invalidate_positions();
         if let Err(e) = kane::forward_dynamics(
             &model,
             &mut data,

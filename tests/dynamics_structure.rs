@@ -277,3 +277,53 @@ fn data_of_another_model_is_an_error() {
         }
     }
 }
+
+/// One `Data` keeps the last position pass and skips it for the same coordinates
+/// (`Data::positions_valid`): every algorithm, called in any order on one `Data` (the same `q`
+/// twice in a row, then another `q`, then back), gives bit for bit what it gives on a fresh
+/// `Data`. The exact kinematics (the default) keeps the most per-node state between passes.
+#[test]
+fn a_kept_position_pass_changes_no_result() {
+    let mut rng = Lcg(11);
+    for model in [paper_files_modes(3), paper(2, false), mixed_tree()] {
+        let n = model.dof();
+        let tau = DVector::from_fn(n, |_, _| rng.next() - 0.5);
+        let states: Vec<_> = (0..3).map(|_| random_state(&model, &mut rng)).collect();
+        let a = DVector::from_fn(n, |_, _| rng.next() - 0.5);
+        // Each algorithm on a fresh Data: the reference.
+        let fresh = |(q, v): &(DVector<f64>, DVector<f64>)| {
+            let m = kane::mass_matrix(&model, &mut Data::new(&model), q)
+                .unwrap()
+                .clone();
+            let f = kane::forward_dynamics(&model, &mut Data::new(&model), q, v, &tau)
+                .unwrap()
+                .clone();
+            let id = kane::inverse_dynamics(&model, &mut Data::new(&model), q, v, &a)
+                .unwrap()
+                .clone();
+            let e = kane::energy(&model, &mut Data::new(&model), q, v).unwrap();
+            (m, f, id, e)
+        };
+        let expected: Vec<_> = states.iter().map(fresh).collect();
+        let mut data = Data::new(&model);
+        for &k in &[0usize, 0, 1, 0, 2, 2, 1] {
+            let (q, v) = &states[k];
+            let (m, f, id, e) = &expected[k];
+            // Inverse dynamics right after the mass matrix at the same q reuses its pass.
+            assert_eq!(kane::mass_matrix(&model, &mut data, q).unwrap(), m);
+            assert_eq!(
+                kane::inverse_dynamics(&model, &mut data, q, v, &a).unwrap(),
+                id
+            );
+            assert_eq!(
+                kane::forward_dynamics(&model, &mut data, q, v, &tau).unwrap(),
+                f
+            );
+            assert_eq!(&kane::energy(&model, &mut data, q, v).unwrap(), e);
+            assert_eq!(
+                kane::inverse_dynamics(&model, &mut data, q, v, &a).unwrap(),
+                id
+            );
+        }
+    }
+}

@@ -45,6 +45,12 @@ pub struct BodyKinematics {
 
 /// Workspace of the dynamics algorithms for one model. Build with [`Data::new`]; every
 /// algorithm in [`crate::kane`] writes its result here and returns a reference to it.
+///
+/// It also keeps the last position pass (body frames and the beams' configuration-dependent
+/// sums, a third of an inverse-dynamics call on the paper robot): an algorithm called at the
+/// same coordinates `q` as the one before, bit for bit, skips it, with results identical to a
+/// fresh `Data`'s. A benchmark of one call at a fixed state calls
+/// [`Data::invalidate_positions`] before each call to time the whole of it.
 #[derive(Clone, Debug)]
 pub struct Data {
     /// Per-body kinematics and subtree wrenches (index = body index).
@@ -75,6 +81,12 @@ pub struct Data {
     pub(crate) support: Vec<Vec<usize>>,
     /// Coordinates of the last position pass.
     pub(crate) q: DVector<f64>,
+    /// Whether the position-pass results held here (body frames, attachment partials, the
+    /// beams' modal sums) are those of `q`: [`crate::kane::rnea`]'s position pass then returns
+    /// at once for the same coordinates, bit for bit (an inverse-dynamics pass after a mass
+    /// matrix at the same configuration, or the force after the mass matrix in one iteration of
+    /// a structural method, pays for one position pass).
+    pub(crate) positions_valid: bool,
     /// Scratch: output of one recursive pass.
     pub(crate) pass: DVector<f64>,
     /// Scratch vectors (zeros / unit vectors).
@@ -212,6 +224,7 @@ impl Data {
             tau: DVector::zeros(n),
             pass: DVector::zeros(n),
             q: DVector::zeros(n),
+            positions_valid: false,
             jac: vec![DMatrix::zeros(6, n); model.bodies.len()],
             support: supports(model),
             drive: DVector::zeros(n),
@@ -225,6 +238,12 @@ impl Data {
             axial_attach,
             axial_partials: vec![0.0; most_modes],
         }
+    }
+
+    /// Forgets the kept position pass: the next algorithm recomputes it even at the same `q`
+    /// (for timing one whole call at a fixed state; results do not depend on it).
+    pub fn invalidate_positions(&mut self) {
+        self.positions_valid = false;
     }
 
     /// True when this workspace was built for a model with `model`'s structure (bodies,

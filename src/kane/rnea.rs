@@ -26,9 +26,30 @@ use super::so3;
 use crate::model::{BeamModes, JointKind, Model};
 
 /// Position pass: relative and world placements of every body for coordinates `q`, and the
-/// configuration-dependent modal sums of every flexible body ([`super::beam`]).
+/// configuration-dependent modal sums of every flexible body ([`super::beam`]). Nothing is
+/// recomputed when the last pass was at the same `q`, bit for bit (`Data::positions_valid`):
+/// only this pass writes what it computes, the later passes read it.
 pub(crate) fn positions(model: &Model, data: &mut Data, q: &DVector<f64>) {
+    if data.positions_valid && same_bits(&data.q, q) {
+        return;
+    }
     data.q.copy_from(q);
+    positions_at_q(model, data);
+    data.positions_valid = true;
+}
+
+/// Whether `a` and `b` hold the same numbers bit for bit (so a NaN matches itself, and 0.0 does
+/// not match −0.0).
+fn same_bits(a: &DVector<f64>, b: &DVector<f64>) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b.iter())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// [`positions`] at `data.q`, always.
+fn positions_at_q(model: &Model, data: &mut Data) {
+    let q = &data.q;
     for i in 1..model.bodies.len() {
         let body = &model.bodies[i];
         let parent = body.parent.unwrap_or(0);

@@ -357,6 +357,11 @@ fn mat_vec(a: &DMatrix<f64>, x: &[f64], out: &mut [f64]) {
     }
 }
 
+/// The order in which the stages are evaluated: the middle one first, at the configuration the
+/// matrices' M was just taken at on a step that renews them (`prepare_linear_systems`), so that
+/// the system can reuse that position pass (a robot's `Data` keeps the last one).
+const STAGE_ORDER: [usize; 3] = [1, 0, 2];
+
 /// The Newton contraction rate above which a step in the residual form switches to
 /// forward-dynamics stages ([`Radau5::leave_residual_form`]).
 const RESIDUAL_THETA_MAX: f64 = 0.5;
@@ -666,7 +671,7 @@ impl Radau5 {
             self.residual_supported = false;
         }
         let cs = [self.k.c1, self.k.c2, 1.0];
-        for s in 0..3 {
+        for s in STAGE_ORDER {
             for i in 0..self.n {
                 self.ys[i] = self.y[i] + self.z[s][i];
             }
@@ -694,7 +699,7 @@ impl Radau5 {
         let cs = [self.k.c1, self.k.c2, 1.0];
         let shifts = self.shifts(h);
         let [q, v, a, res] = &mut self.stage;
-        for s in 0..3 {
+        for s in STAGE_ORDER {
             for i in 0..m {
                 q[i] = self.y[i] + self.z[s][i];
                 v[i] = self.y[m + i] + self.z[s][m + i];
