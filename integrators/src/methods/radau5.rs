@@ -55,6 +55,36 @@
 //! ∂M/∂q·a) bound the linearized contraction by 0.01–0.08 at h = 5–30 ms, where the iteration
 //! contracts by 0.05–0.5: the rest is the change of the Jacobian and of M over the step.
 //!
+//! Measured later (the fall and brakes on, plain / at rtol 1e-2 atol 1e-3; 763.2 / 494.1 and
+//! 445.6 / 186.3 M with the middle stage evaluated first) and not kept:
+//! - **The residual of the first and last stages premultiplied by M·M_s⁻¹**, M_s taken at their
+//!   predicted configurations when the Jacobian is renewed after a step with θ > 0.01 (which
+//!   turns the residual form into the forward form to first order): the fall 712.0 / 398.4 M
+//!   (1570 → 214 forward evaluations), brakes on 452.6 / 174.1 M; but the flexible-joint UR5
+//!   over 3 s took 19 % more instructions and at rtol 1e-2 drifted 1.19 % from its own
+//!   converged run against 0.22 %, its stiff joints at large steps being where the forward form
+//!   contracts worse ((M⁻¹ − M_s⁻¹)·K/c² above). The same with the correction
+//!   ρ − γ̂/h·(M_s − M)·E_γ⁻¹ρ through the real iteration matrix (right in both limits): the fall
+//!   734.0 / 466.8 M, brakes on 445.4 / 179.7 M, the UR5 +6 %, the UR5 with flexible links and
+//!   the soft pendulum +2–8 %.
+//!
+//! And before the middle stage went first (plain runs, against 457.0 and 783.5 M):
+//! - **M_s from the secant of the last two Jacobians' M** (no extra mass matrix) in the
+//!   correction above: brakes on 476.9 M, the fall 759.1 M (514.4 M at rtol 1e-2 against 504.2).
+//! - **Keeping the factorizations while h/h_LU stays within 1.15 or 1.3** (the increments scaled
+//!   by h/h_LU, as CVODE does for its γ; the error estimate's filter refactorized): 4–39 %
+//!   more steps (far more with that filter kept too).
+//! - **A fresh f at the new point instead of the last stage's**, **two Newton iterations at
+//!   least**, or **fnewt 0.003 / 0.01**: the error estimate's step-to-step scatter (err from 0.05
+//!   to 2.4 at nearly the same h on the fall's first 2 s, led by link 2's first z mode's rate,
+//!   which the 26 Hz oscillation of joint 3's free rotor drives through the inertia coupling)
+//!   stays, and the runs take 7–36 % more instructions.
+//! - **quot1 / quot2 0.8 / 1.5 or 0.9 / 1.3**: brakes on −3 to −4 %, the fall +3 to +4 %;
+//!   **safety 0.8**: +21 % and +14 %.
+//! - **The forward pause** (after the kept position pass): capped at 1 or 8 steps instead of
+//!   64, or not doubled, the fall took 808.4 / 577.0 M and 777.8 / 479.1 M (763.2 / 494.1 M
+//!   with 64); brakes on unchanged.
+//!
 //! As in RADAU5 the user tolerances are transformed: rtol' = 0.1·rtol^(2/3),
 //! atol' = rtol'·atol/rtol. One "factorization" counts the pair (real + complex) as RADAU5's NDEC.
 
