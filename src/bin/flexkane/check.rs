@@ -107,6 +107,30 @@ fn pose_text(out: &mut String, title: &str, p: &nalgebra::Isometry3<f64>) {
     );
 }
 
+/// `x` to 6 significant digits without trailing zeros (`734.82` for 734.8199999999999,
+/// `44.2869`, `3800000`), in exponent form below 1e-4 and from 1e7 on: the derived values of
+/// the text report (tip loads, masses per length, lengths) without float noise.
+fn sig(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let mag = x.abs().log10().floor() as i32;
+    let trim = |t: String| -> String {
+        if t.contains('.') {
+            t.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            t
+        }
+    };
+    if (-4..7).contains(&mag) {
+        trim(format!("{:.*}", (5 - mag).max(0) as usize, x))
+    } else {
+        let e = format!("{x:.5e}");
+        let (mantissa, exp) = e.split_once('e').unwrap_or((&e, "0"));
+        format!("{}e{exp}", trim(mantissa.to_string()))
+    }
+}
+
 /// Round away float noise so tables print `0` rather than `-1e-17`.
 fn clean(x: f64) -> f64 {
     if x.abs() < 1e-12 {
@@ -197,19 +221,21 @@ fn to_text(r: &LoadedRobot) -> String {
             flexkane::model::ModeShape::ClampedFree => "clamped-free".to_string(),
             flexkane::model::ModeShape::ClampedMass => format!(
                 "clamped-mass (tip {} kg, {} / {} kg·m²)",
-                modes.tip.mass, modes.tip.inertia[0], modes.tip.inertia[1]
+                sig(modes.tip.mass),
+                sig(modes.tip.inertia[0]),
+                sig(modes.tip.inertia[1])
             ),
         };
         let _ = writeln!(
             s,
             "  {:<20} L {} m, EI y {} z {} N·m², modes y {} z {}, {} kg/m, kinematics {}\n  {:<20} {family} frequencies [Hz]: {}",
             b.name,
-            beam.length,
-            beam.flexural_rigidity_y,
-            beam.flexural_rigidity_z,
+            sig(beam.length),
+            sig(beam.flexural_rigidity_y),
+            sig(beam.flexural_rigidity_z),
             beam.modes_y,
             beam.modes_z,
-            beam.mass_per_length,
+            sig(beam.mass_per_length),
             match (beam.kinematics, beam.geometric_stiffening) {
                 (flexkane::model::BeamKinematics::Linear, true) => "linear + stiffening term",
                 (k, _) => k.name(),
@@ -222,7 +248,7 @@ fn to_text(r: &LoadedRobot) -> String {
                 s,
                 "  {:<20} deflection scale y {dy:.4e} z {dz:.4e} m (g·(ρA L⁴/8EI + m_out L³/3EI), m_out {} kg; the default atol is 1e-3 of it)",
                 "",
-                m.outboard_mass(*bi)
+                sig(m.outboard_mass(*bi))
             );
         }
     }
@@ -337,4 +363,22 @@ fn to_json(r: &LoadedRobot) -> Value {
         "dh": dh,
         "warnings": r.warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sig;
+
+    #[test]
+    fn sig_rounds_float_noise_to_six_digits() {
+        assert_eq!(sig(734.8199999999999), "734.82");
+        assert_eq!(sig(44.28691983122363), "44.2869");
+        assert_eq!(sig(14012.770550218525), "14012.8");
+        assert_eq!(sig(3_800_000.0), "3800000");
+        assert_eq!(sig(7.11), "7.11");
+        assert_eq!(sig(0.1), "0.1");
+        assert_eq!(sig(-2.5e-6), "-2.5e-6");
+        assert_eq!(sig(1.234567e9), "1.23457e9");
+        assert_eq!(sig(0.0), "0");
+    }
 }
