@@ -277,6 +277,15 @@ fn track_writes_tracking_csv_and_exits_5_on_a_threshold() {
     let m = &summary["extra"]["tracking"];
     assert_eq!(m["qp_failures"], 0);
     assert!(m["max_error"][1].as_f64().unwrap() < 0.2, "{m}");
+    // The output samples' share of the wall time is measured, as for `simulate`.
+    let (wall, output) = (
+        summary["wall_time"].as_f64().unwrap(),
+        summary["output_time"].as_f64().unwrap(),
+    );
+    assert!(
+        output > 0.0 && output < wall,
+        "output_time {output} of {wall} s"
+    );
     // Same study, impossible threshold.
     let strict = tmp("track_strict").with_extension("yaml");
     let text = std::fs::read_to_string(&scen)

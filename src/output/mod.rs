@@ -50,7 +50,7 @@
 //!   `factorizations`, `newton_iterations`, `mass_evals`, `newton_failures`, `residual_evals`
 //!   (counts).
 //! - `wall_time` \[s\] and `output_time` \[s\], the part of it spent on the output samples'
-//!   energy and `states.csv` rows (the only fields that differ between two identical runs),
+//!   energy and `states.csv` rows (and `tracking.csv` rows for `track`; the only fields that differ between two identical runs),
 //!   `final_time` \[s\] (simulated time reached).
 //! - `stop` — the same [`crate::sim::StopReason`] for every command: `{ "kind": "completed" }`,
 //!   `{ "kind": "interrupted" }`, `{ "kind": "collision", "link_a", "link_b", "depth" \[m\] }`,

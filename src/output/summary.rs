@@ -31,9 +31,10 @@ pub struct Summary {
     /// Wall-clock time of the run \[s\] (simulation and output, not model loading).
     pub wall_time: f64,
     /// Of `wall_time`, the part spent on the output samples \[s\]: their energy and their
-    /// `states.csv` rows (`simulate`; 0 where not measured). The integration alone took
-    /// `wall_time − output_time`, which is what `scripts/pareto.py` compares with MuJoCo's
-    /// stepping loop (that loop leaves its samples' kinematics out).
+    /// `states.csv` rows (`simulate`, each run of `sweep`), and their `tracking.csv` rows
+    /// (`track`); 0 when read from a summary written before the field existed. The integration
+    /// alone took `wall_time − output_time`, which is what `scripts/pareto.py` compares with
+    /// MuJoCo's stepping loop (that loop leaves its samples' kinematics out).
     #[serde(default)]
     pub output_time: f64,
     /// Simulated time reached \[s\]: the requested end time, or where the run stopped.

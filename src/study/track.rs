@@ -428,11 +428,13 @@ pub fn run_tracking(
     let mut energy_data = crate::kane::Data::new(&model);
     let mut out_err: Option<JobError> = None;
     let mut row: Vec<f64> = Vec::with_capacity(4 * n);
+    let mut output_time = 0.0;
     let started = Instant::now();
     let result = sim.advance_to_with(s.duration, &mut |smp| {
         if let Some(p) = opts.progress.as_mut() {
             p(smp.t, s.duration);
         }
+        let written = Instant::now();
         let e = match crate::kane::energy(&model, &mut energy_data, smp.q, smp.v) {
             Ok(e) => e.total,
             Err(err) => {
@@ -464,6 +466,7 @@ pub fn run_tracking(
                 return Flow::Stop;
             }
         }
+        output_time += written.elapsed().as_secs_f64();
         if opts.stop.is_some_and(|f| f.load(Ordering::Relaxed)) {
             return Flow::Stop;
         }
@@ -492,6 +495,7 @@ pub fn run_tracking(
     summary.integrator = IntegratorStats::from(sim.stats());
     summary.final_time = result.t;
     summary.wall_time = wall_time;
+    summary.output_time = output_time;
     summary.max_tip = max_tip;
     summary.stop = result.status.clone();
     let exceeded = match (&metrics, &s.thresholds) {
