@@ -57,14 +57,15 @@ fn bench(c: &mut Criterion) {
     let mut q2 = q.clone();
     q2[0] += 1e-9;
     let states = [(t, q.clone()), (t + 1e-9, q2)];
-    let mut metered: Vec<(f64, Measurement, RefSample)> = states
+    // Each state's measurement and reference sample, for the controllers alone.
+    let metered: Vec<(Measurement, RefSample)> = states
         .iter()
         .map(|(ti, qi)| {
             let mut m = Measurement::new(&model, Sensing::Motor);
             m.update(&model, &map, *ti, qi, &v);
             let mut r = RefSample::zeros(nj);
             reference.sample(*ti, &mut r);
-            (*ti, m, r)
+            (m, r)
         })
         .collect();
     let mut g = c.benchmark_group("control_tick_ur5");
@@ -83,16 +84,16 @@ fn bench(c: &mut Criterion) {
     g.bench_function("flexible feedforward alone", |b| {
         b.iter(|| {
             k ^= 1;
-            let (ti, m, r) = &mut metered[k];
-            ff.compute(*ti, &reference, r, m, black_box(&mut desired))
+            let (m, r) = &metered[k];
+            ff.compute(states[k].0, &reference, r, m, black_box(&mut desired))
                 .unwrap()
         })
     });
     g.bench_function("computed torque alone", |b| {
         b.iter(|| {
             k ^= 1;
-            let (ti, m, r) = &mut metered[k];
-            ct.compute(*ti, &reference, r, m, black_box(&mut desired))
+            let (m, r) = &metered[k];
+            ct.compute(states[k].0, &reference, r, m, black_box(&mut desired))
                 .unwrap()
         })
     });
