@@ -30,6 +30,45 @@ fn allocations(f: impl FnOnce()) -> usize {
     c.allocations + c.reallocations
 }
 
+/// A simulation of `model` from `(q0, v0)` to `t_end` (motors held if `locked`): the allocations
+/// it made, from building the simulator on, and its accepted steps.
+fn run_counted(
+    model: &flexkane::model::Model,
+    cfg: &IntegratorConfig,
+    (q0, v0): (&DVector<f64>, &DVector<f64>),
+    locked: bool,
+    t_end: f64,
+) -> (usize, u64) {
+    let mut steps = 0;
+    let a = allocations(|| {
+        let mut system = RobotSystem::new(model);
+        if locked {
+            // Motors held by their brakes: the prescribed-motion dynamics.
+            system.lock_motors();
+        }
+        let mut sim = Simulator::new(system, cfg, q0, v0).unwrap();
+        sim.set_sample_interval(t_end).unwrap();
+        let r = sim.advance_to_with(t_end, &mut |_| Flow::Continue);
+        assert!(r.status.is_completed(), "{}: {}", cfg.method, r.status);
+        steps = r.stats.accepted_steps;
+    });
+    (a, steps)
+}
+
+/// A longer run (`(allocations, steps)` of [`run_counted`]), at least `more` steps longer, made
+/// no more allocations than the shorter one.
+fn same_allocations(label: &str, (a1, s1): (usize, u64), (a2, s2): (usize, u64), more: u64) {
+    println!("{label}: {s1} steps: {a1} allocations; {s2} steps: {a2} allocations");
+    assert!(s2 >= s1 + more, "{label}: {s1} and {s2} steps");
+    assert_eq!(
+        a2,
+        a1,
+        "{label}: {} more steps made {} more allocations",
+        s2 - s1,
+        a2 as i64 - a1 as i64
+    );
+}
+
 #[test]
 fn no_allocation_per_dynamics_evaluation_or_integrator_step() {
     let paper = common::bundled(
@@ -98,35 +137,35 @@ fn no_allocation_per_dynamics_evaluation_or_integrator_step() {
         cfg.common.rtol = 1e-6;
         cfg.common.atol = Tolerance::Scalar(1e-8);
         cfg.common.initial_step = step;
-        let run = |t_end: f64| {
-            let mut steps = 0;
-            let a = allocations(|| {
-                let mut system = RobotSystem::new(&paper);
-                if locked {
-                    // Motors held by their brakes: the prescribed-motion dynamics.
-                    system.lock_motors();
-                }
-                let mut sim = Simulator::new(system, &cfg, &q0, &v0).unwrap();
-                sim.set_sample_interval(t_end).unwrap();
-                let r = sim.advance_to_with(t_end, &mut |_| Flow::Continue);
-                assert!(r.status.is_completed(), "{method}: {}", r.status);
-                steps = r.stats.accepted_steps;
-            });
-            (a, steps)
-        };
-        let (a1, s1) = run(0.2);
-        let (a2, s2) = run(0.4);
-        println!(
-            "{method}{}: {s1} steps: {a1} allocations; {s2} steps: {a2} allocations",
-            if locked { " (motors locked)" } else { "" }
-        );
-        assert!(s2 >= s1 + 100, "{method}: {s1} and {s2} steps");
-        assert_eq!(
-            a2,
-            a1,
-            "{method}: {} more steps made {} more allocations",
-            s2 - s1,
-            a2 as i64 - a1 as i64
+        let run = |t_end: f64| run_counted(&paper, &cfg, (&q0, &v0), locked, t_end);
+        let label = format!("{method}{}", if locked { " (motors locked)" } else { "" });
+        same_allocations(&label, run(0.2), run(0.4), 100);
+    }
+
+    // A model past `LuScalar::FAER_FROM_DIM` of both the real and the complex iteration
+    // matrices (the paper robot from its files with 12 modes per direction, 54 coordinates),
+    // whose factorizations are faer's: still no allocation per step.
+    let big = common::paper_files_modes(12);
+    let nb = big.dof();
+    assert!(nb >= 48, "{nb} coordinates");
+    let q0 = DVector::zeros(nb);
+    let mut v0 = DVector::zeros(nb);
+    for c in ["joint1", "joint1.motor"] {
+        v0[big.coordinates.index(c).unwrap()] = 0.2;
+    }
+    for method in [Method::Radau5, Method::Newmark] {
+        let mut cfg = IntegratorConfig::new(method);
+        cfg.common.rtol = 1e-6;
+        cfg.common.atol = Tolerance::Scalar(1e-8);
+        let run = |t_end: f64| run_counted(&big, &cfg, (&q0, &v0), false, t_end);
+        // faer's matrix products keep a per-thread scratch, allocated at their first use in a
+        // thread: a first run, not counted, makes it.
+        run(0.01);
+        same_allocations(
+            &format!("{method}, {nb} coordinates"),
+            run(0.1),
+            run(0.2),
+            20,
         );
     }
 }

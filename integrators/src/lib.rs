@@ -2,7 +2,8 @@
 //!
 //! A pluggable integrator layer: explicit, implicit, structural and stiff methods behind one
 //! [`Integrator`] trait, and a shared [`Driver`] that does step-size control, exact landing on
-//! output and stop times, event location and statistics. It depends on nalgebra and serde only.
+//! output and stop times, event location and statistics. It depends on nalgebra, serde and faer
+//! (the dense factorizations of larger models, [`linalg`]).
 //!
 //! ```
 //! use flexkane_integrators::prelude::*;
