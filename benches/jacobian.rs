@@ -9,8 +9,9 @@
 //! - `jacobian`: the Jacobian radau5 and the structural methods use,
 //!   J = [[0, I], [−M⁻¹K, −M⁻¹C]] from the mass matrix and the robot's linear-elastic tangents
 //!   (one mass matrix, one factorization, 2n right-hand sides);
-//! - `jacobian_exact`: the exact Jacobian by forward differences of f (2n + 1 evaluations), what
-//!   rodas uses for the robots (their tangents are partial) and what an exact Newton would cost.
+//! - `jacobian_exact`: the exact Jacobian rodas uses for the robots (their tangents are partial),
+//!   by forward differences of the residual (2n + 1 inverse-dynamics passes and one
+//!   factorization of M; before 2026-12-17 by differences of f, 2n + 1 forward dynamics).
 //!
 //! At a state away from rest (every coordinate and speed non-zero), so that no term vanishes.
 //! Group `jacobian_paths`: the Jacobian of the 64-mode paper robot and a 24-link chain by the

@@ -229,3 +229,107 @@ fn radau5_residual_form_carries_the_brakes_on_release() {
     assert_eq!(st.mass_evals, st.jacobian_evals);
     assert!(st.mass_evals < st.steps(), "{st:?}");
 }
+
+/// Central differences of f = [v; M⁻¹f] at `y`, each coordinate moved by ±`rel`·max(|y_j|, 0.01).
+fn central_jacobian(h: &mut SystemHandle, y: &DVector<f64>, rel: f64) -> DMatrix<f64> {
+    let m = y.len();
+    let mut jac = DMatrix::zeros(m, m);
+    let (mut fp, mut fm) = (DVector::zeros(m), DVector::zeros(m));
+    for j in 0..m {
+        let d = rel * y[j].abs().max(1e-2);
+        let (mut yp, mut ym) = (y.clone(), y.clone());
+        yp[j] += d;
+        ym[j] -= d;
+        h.rhs(0.0, &yp, &mut fp).unwrap();
+        h.rhs(0.0, &ym, &mut fm).unwrap();
+        jac.set_column(j, &((&fp - &fm) / (2.0 * d)));
+    }
+    jac
+}
+
+/// The largest difference of `a` from `b`, column by column, in units of the largest entry of
+/// `b`'s coordinate columns (the first n) or speed columns (the last n).
+fn jacobian_error(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    let n = b.ncols() / 2;
+    let (sq, sv) = (b.columns(0, n).amax(), b.columns(n, n).amax());
+    (0..2 * n)
+        .map(|j| (a.column(j) - b.column(j)).amax() / if j < n { sq } else { sv })
+        .fold(0.0, f64::max)
+}
+
+/// The exact Jacobian rodas takes (`SystemHandle::jacobian_exact`) by differences of the
+/// residual M(q)·a₀ − f(t, q, v) at the state's acceleration a₀ (2n + 1 inverse-dynamics
+/// passes, no forward dynamics): with a₀ held, ∂a/∂q = −M⁻¹(∂M/∂q·a₀ − ∂f/∂q) and
+/// ∂a/∂v = M⁻¹∂f/∂v. Judged against central differences of f, themselves converged (at ±1e-4
+/// and ±1e-5 of each coordinate they agree within 2e-6 of the block's largest entry), on the
+/// paper robot with the defaults (exact kinematics) and the flexible UR5 at a bent, moving
+/// state: no farther from them than the forward differences of f it replaces (2n forward
+/// dynamics, the robot behind [`NoResidual`]; measured 1.0e-4 against 2.2e-4 on the paper
+/// robot, 2.1e-5 against 7.9e-5 on the UR5), and far closer than the linear-elastic tangents
+/// radau5 uses (1 and 1.6e-2: those miss the gravity, gyroscopic and geometric terms).
+#[test]
+fn rodas_jacobian_by_residual_differences_matches_differences_of_f() {
+    for (urdf, flex) in [
+        (
+            "robots/paper/paper.urdf",
+            "robots/paper/paper_flex_defaults.yaml",
+        ),
+        (
+            "robots/ur5_flex/ur5.urdf",
+            "robots/ur5_flex/ur5_flex_links.yaml",
+        ),
+    ] {
+        let model = common::bundled(urdf, Some(flex));
+        let n = model.dof();
+        let mut y = DVector::from_fn(2 * n, |i, _| 0.2 * (0.3 + 0.7 * ((i as f64) * 1.3).sin()));
+        for b in &model.bodies {
+            let (ms, mn) = b.mode_coords;
+            for k in ms..ms + mn {
+                y[k] *= 0.02;
+            }
+        }
+        let mut robot = RobotSystem::new(&model);
+        let mut h = SystemHandle::second_order(&mut robot);
+        let mut f0 = DVector::zeros(2 * n);
+        h.rhs(0.0, &y, &mut f0).unwrap();
+        let mut by_residual = DMatrix::zeros(2 * n, 2 * n);
+        let before = h.stats;
+        h.jacobian_exact(0.0, &y, Some(&f0), &mut by_residual)
+            .unwrap();
+        let counts = (
+            h.stats.residual_evals - before.residual_evals,
+            h.stats.f_evals - before.f_evals,
+        );
+        assert_eq!(counts, (2 * n as u64 + 1, 0), "{urdf}: residuals, f");
+        let mut tangents = DMatrix::zeros(2 * n, 2 * n);
+        h.jacobian(0.0, &y, Some(&f0), &mut tangents).unwrap();
+        let reference = central_jacobian(&mut h, &y, 1e-5);
+        let coarse = central_jacobian(&mut h, &y, 1e-4);
+
+        let mut by_f = DMatrix::zeros(2 * n, 2 * n);
+        let mut robot = RobotSystem::new(&model);
+        let mut hidden = NoResidual(&mut robot);
+        let mut h = SystemHandle::second_order(&mut hidden);
+        h.jacobian_exact(0.0, &y, Some(&f0), &mut by_f).unwrap();
+
+        let own = jacobian_error(&coarse, &reference);
+        let (e_res, e_f, e_tan) = (
+            jacobian_error(&by_residual, &reference),
+            jacobian_error(&by_f, &reference),
+            jacobian_error(&tangents, &reference),
+        );
+        println!(
+            "{urdf}: reference's own {own:.1e}; by residuals {e_res:.1e}, by f {e_f:.1e}, \
+             tangents {e_tan:.1e}"
+        );
+        assert!(
+            own < 2e-6,
+            "{urdf}: the reference is not converged ({own:e})"
+        );
+        assert!(e_res <= e_f, "{urdf}: by residuals {e_res:e}, by f {e_f:e}");
+        assert!(
+            e_res < 1e-2 * e_tan,
+            "{urdf}: by residuals {e_res:e}, tangents {e_tan:e}"
+        );
+    }
+}

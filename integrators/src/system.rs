@@ -156,6 +156,8 @@ pub struct SecondOrderAdapter<'a> {
     m: DMatrix<f64>,
     k: DMatrix<f64>,
     c: DMatrix<f64>,
+    r0: DVector<f64>,
+    r1: DVector<f64>,
 }
 
 impl<'a> SecondOrderAdapter<'a> {
@@ -171,6 +173,8 @@ impl<'a> SecondOrderAdapter<'a> {
             m: DMatrix::zeros(n, n),
             k: DMatrix::zeros(n, n),
             c: DMatrix::zeros(n, n),
+            r0: DVector::zeros(n),
+            r1: DVector::zeros(n),
         }
     }
 
@@ -219,6 +223,66 @@ impl<'a> SecondOrderAdapter<'a> {
         }
         self.fill_jacobian(t, jac)?;
         Ok(true)
+    }
+
+    /// The exact Jacobian by forward differences of the residual ρ(q, v, a) = M(q)·a − f(t, q, v)
+    /// ([`SecondOrderSystem::residual`]) at the acceleration `a0` = M⁻¹f of `y`: with `a0` held,
+    /// ∂ρ/∂q = ∂M/∂q·a0 − ∂f/∂q and ∂ρ/∂v = −∂f/∂v are the K (mass-derivative term included)
+    /// and C of `J = [[0, I], [−M⁻¹K, −M⁻¹C]]`, so 2n + 1 residuals and one factorization of M
+    /// stand for the 2n evaluations of f = M⁻¹f that differencing f takes (an inverse-dynamics
+    /// pass costs about half a forward one, and the n speed perturbations keep the position
+    /// pass of their configuration). `a0` is read from `f_at_y`'s second half when given.
+    /// Returns `Ok(None)`, having written nothing, when the system has no residual, else the
+    /// counts `(residual evaluations, f evaluations, mass-matrix evaluations)`. No allocation.
+    pub fn residual_jacobian(
+        &mut self,
+        t: f64,
+        y: &DVector<f64>,
+        f_at_y: Option<&DVector<f64>>,
+        jac: &mut DMatrix<f64>,
+    ) -> Result<Option<(u64, u64, u64)>, SystemError> {
+        let n = self.n;
+        self.split(y);
+        let mut f_evals = 0;
+        match f_at_y {
+            Some(f) => self.a.copy_from(&f.rows(n, n)),
+            None => {
+                self.sys.acceleration(t, &self.q, &self.v, &mut self.a)?;
+                f_evals += 1;
+            }
+        }
+        // ρ at y itself (zero to rounding): the differences below subtract it.
+        if !self
+            .sys
+            .residual(t, &self.q, &self.v, &self.a, &mut self.r0)?
+        {
+            return Ok(None);
+        }
+        for j in 0..2 * n {
+            let (x, col) = if j < n {
+                (&mut self.q[j], &mut self.k)
+            } else {
+                (&mut self.v[j - n], &mut self.c)
+            };
+            let x0 = *x;
+            let d = residual_fd_delta(x0);
+            *x = x0 + d;
+            let res = self
+                .sys
+                .residual(t, &self.q, &self.v, &self.a, &mut self.r1);
+            if j < n {
+                self.q[j] = x0;
+            } else {
+                self.v[j - n] = x0;
+            }
+            res?;
+            let c = j % n;
+            for i in 0..n {
+                col[(i, c)] = (self.r1[i] - self.r0[i]) / d;
+            }
+        }
+        self.fill_jacobian(t, jac)?;
+        Ok(Some((2 * n as u64 + 1, f_evals, 1)))
     }
 
     fn fill_jacobian(&mut self, t: f64, jac: &mut DMatrix<f64>) -> Result<(), SystemError> {
@@ -344,6 +408,19 @@ fn sys_err(t: f64, e: SystemError) -> IntegratorError {
 }
 
 /// Forward-difference increment for component value `x` (Hairer's choice: √(u·max(1e-5, |x|))).
+/// The increment of [`SecondOrderAdapter::residual_jacobian`]: 100·√ε·max(|x|, 1). The
+/// residual M·a₀ − f is a small difference of large terms (on the paper robot the joint springs'
+/// 1e6 N·m against the inertia forces), so its rounding over `fd_delta`'s increment spoiled the
+/// speed columns (1.5e-2 of the block's largest entry against central differences); measured
+/// against converged central differences of f at a bent, moving state (test
+/// `rodas_jacobian_by_residual_differences_matches_differences_of_f`), the largest error of the
+/// Jacobian was, for factors 1, 10, 30, 100, 300, 1000: 7.7e-3, 4.2e-4, 2.1e-4, 1.0e-4,
+/// 3.0e-4, 1.0e-3 on the paper robot and 1.6e-5, 3.7e-6, 6.3e-6, 2.1e-5, 6.3e-5, 2.1e-4 on the
+/// flexible UR5, against 2.2e-4 and 7.9e-5 for differences of f at `fd_delta`.
+fn residual_fd_delta(x: f64) -> f64 {
+    100.0 * f64::EPSILON.sqrt() * x.abs().max(1.0)
+}
+
 fn fd_delta(x: f64) -> f64 {
     (f64::EPSILON * x.abs().max(1e-5)).sqrt()
 }
@@ -488,9 +565,11 @@ impl<'a> SystemHandle<'a> {
 
     /// Like [`SystemHandle::jacobian`] but exact for second-order systems with a
     /// configuration-dependent mass matrix (adds the ∂M/∂q·a term, see [`SecondOrderAdapter`]),
-    /// and by forward differences of f when the system's tangents are partial
-    /// ([`SecondOrderSystem::tangents_are_exact`]). Rosenbrock methods use it: their order relies
-    /// on the exact Jacobian.
+    /// and by forward differences when the system's tangents are partial
+    /// ([`SecondOrderSystem::tangents_are_exact`]): of the residual where the system has one
+    /// ([`SecondOrderAdapter::residual_jacobian`], 2n + 1 residuals and one factorization of M),
+    /// else of f (2n evaluations). Rosenbrock methods use it: their order relies on the exact
+    /// Jacobian. Returns whether it was analytic.
     pub fn jacobian_exact(
         &mut self,
         t: f64,
@@ -501,6 +580,16 @@ impl<'a> SystemHandle<'a> {
         if let Kind::Second(a) = &mut self.kind {
             if !a.sys.tangents_are_exact() {
                 self.stats.jacobian_evals += 1;
+                // By the residual where the system has one, else by differences of f.
+                if let Some((r, f, m)) = a
+                    .residual_jacobian(t, y, f_at_y, jac)
+                    .map_err(|e| sys_err(t, e))?
+                {
+                    self.stats.residual_evals += r;
+                    self.stats.f_evals += f;
+                    self.stats.mass_evals += m;
+                    return Ok(false);
+                }
                 return self.fd_jacobian(t, y, f_at_y, jac);
             }
             let mut me = 0u64;
