@@ -1,4 +1,5 @@
-//! The default tolerances of a scenario (README, "Integrators"): radau5 at rtol 1e-3 with the
+//! The default tolerances of a scenario (README, "Integrators"): radau5 at rtol 1e-2 (which
+//! RADAU5 tightens to 4.6e-3, `scenario::RADAU5_DEFAULT_RTOL`; the other methods 1e-3) with the
 //! absolute tolerance `{scaled: 1e-3}` of each state component's characteristic magnitude
 //! (`Model::state_scale`: a link's cantilever deflection under its own weight and what it
 //! carries, qL⁴/8EI + PL³/3EI).
@@ -11,8 +12,10 @@
 //! them.
 mod common;
 
-use flexkane::sim::{scenario::default_integrator, RobotSystem, Simulator};
-use flexkane_integrators::{Method, ScaledTolerance, Tolerance};
+use flexkane::sim::scenario::{default_integrator, default_integrator_for, Scenario};
+use flexkane::sim::{RobotSystem, Simulator};
+use flexkane::study::api::{apply_run_overrides, Overrides};
+use flexkane_integrators::{IntegratorConfig, Method, ScaledTolerance, Tolerance};
 use nalgebra::{DVector, Vector3};
 
 fn paper(flex: &str) -> flexkane::Model {
@@ -26,10 +29,50 @@ fn paper(flex: &str) -> flexkane::Model {
 fn the_default_is_radau5_at_engineering_tolerances() {
     let c = default_integrator();
     assert_eq!(c.method, Method::Radau5);
-    assert_eq!(c.common.rtol, 1e-3);
+    assert_eq!(c.common.rtol, 1e-2);
     assert_eq!(
         c.common.atol,
         Tolerance::Scaled(ScaledTolerance { scaled: 1e-3 })
+    );
+}
+
+/// `--integrator` on a scenario without an integrator block gives that method its own default
+/// rtol (the others take rtol as it is: at radau5's 1e-2, dopri5 is 926 % off on the paper
+/// robot held by its brakes, `scenario::RADAU5_DEFAULT_RTOL`); a scenario's own block keeps its
+/// common settings.
+#[test]
+fn switching_the_method_of_a_default_scenario_takes_that_methods_defaults() {
+    let switch = |integrator: IntegratorConfig, to: Method| {
+        let mut s: Scenario =
+            serde_json::from_value(serde_json::json!({"robot": "r.urdf"})).unwrap();
+        s.integrator = integrator;
+        let o = Overrides {
+            integrator: Some(to),
+            ..Overrides::default()
+        };
+        apply_run_overrides(&mut s, &o, &mut serde_json::Map::new());
+        s.integrator
+    };
+    let scaled = Tolerance::Scaled(ScaledTolerance { scaled: 1e-3 });
+    for (to, rtol) in [
+        (Method::Dopri5, 1e-3),
+        (Method::Rodas, 1e-3),
+        (Method::GeneralizedAlpha, 1e-3),
+        (Method::Radau5, 1e-2),
+    ] {
+        let c = switch(default_integrator(), to);
+        assert_eq!((c.method, c.common.rtol), (to, rtol));
+        assert_eq!(c.common.atol, scaled);
+        assert_eq!(c, default_integrator_for(to));
+    }
+    let mut own = default_integrator();
+    own.common.rtol = 1e-6;
+    own.common.atol = Tolerance::Scalar(1e-9);
+    let c = switch(own, Method::Dopri5);
+    assert_eq!(c.method, Method::Dopri5);
+    assert_eq!(
+        (c.common.rtol, c.common.atol),
+        (1e-6, Tolerance::Scalar(1e-9))
     );
 }
 

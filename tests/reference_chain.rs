@@ -209,6 +209,39 @@ fn paper_fall_within_1_percent_over_its_3_s() {
     );
 }
 
+/// The same fall with the default integrator (a scenario without an `integrator` block:
+/// radau5 at rtol 1e-2 and `atol: {scaled: 1e-3}`, where `fall.yaml` runs dopri5 at rtol 1e-6):
+/// 0.09 / 0.37 / 0.32 / 0.58 % of the tips' peaks over the 3 s (0.08 / 0.32 / 0.13 / 0.56 % at
+/// rtol 1e-3).
+#[test]
+fn paper_fall_with_the_default_integrator_within_1_percent_over_its_3_s() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!(
+        "flexkane_refchain_fall_default_{}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scenario = dir.join("fall_default.yaml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "robot: {}\nflexibility: {}\ninitial: {{ q: {{}}, v: {{ joint1: 0.2 }} }}\nduration: 3.0\n",
+            root.join("robots/paper/paper.urdf").display(),
+            root.join("robots/paper/paper_flex_defaults.yaml").display()
+        ),
+    )
+    .unwrap();
+    let ours = simulate("fall_default", &[scenario.to_str().unwrap()]);
+    let _ = std::fs::remove_dir_all(&dir);
+    check(
+        "paper_fall_g1 (default integrator)",
+        &ours,
+        &["tip.link1.y", "tip.link1.z", "tip.link2.y", "tip.link2.z"],
+        3.0,
+        1.0,
+    );
+}
+
 #[test]
 fn soft_pendulum_angles_within_2_percent_over_1_s() {
     check(

@@ -41,7 +41,7 @@ def main():
         gravity = flexkane.inverse_dynamics(rigid, rigid_data, qm, zero, zero)
         return kp * (ref - qm) - kd * vm + gravity
 
-    sim = flexkane.Simulator(model)  # the defaults: radau5, rtol 1e-3, atol scaled to the model
+    sim = flexkane.Simulator(model)  # the defaults: radau5, rtol 1e-2, atol scaled to the model
     result = sim.track(5.0, controller, rate=1000.0, dt=0.005)
     data = model.create_data()
     tips = np.array(

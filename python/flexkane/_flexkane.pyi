@@ -92,14 +92,16 @@ class Simulator:
         self,
         model: Model,
         integrator: str = "radau5",
-        rtol: float = 1e-3,
+        rtol: Optional[float] = None,
         atol: Optional[float] = None,
         step: Optional[float] = None,
         gravity: Optional[Sequence[float]] = None,
         motors_locked: bool = False,
     ) -> None:
-        """`atol=None`: 1e-3 of each state component's characteristic magnitude (the link's
-        deflection under its weight and what it carries), as `flexkane simulate` defaults to."""
+        """`rtol=None`: 1e-2 for radau5 (which tightens it to 4.6e-3 internally), 1e-3 for the
+        other methods. `atol=None`: 1e-3 of each state component's characteristic magnitude (the
+        link's deflection under its weight and what it carries), as `flexkane simulate` defaults
+        to."""
     def reset(
         self,
         q: Optional[Union[_Vec, Mapping[str, float]]] = None,

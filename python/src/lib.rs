@@ -858,25 +858,26 @@ fn scenario_run(py: Python<'_>, path: &Path, model: &Model) -> PyResult<Scenario
 #[pymethods]
 impl PySimulator {
     /// A simulator at t = 0, q = 0, v = 0. `integrator`: a name of `flexkane integrators`;
-    /// `rtol`, `atol`: tolerances (default: a scenario's, rtol 1e-3 and an absolute tolerance of
-    /// 1e-3 of each component's characteristic magnitude, `Model::state_scale`; a number sets
-    /// one atol for every component); `step`: fixed step [s] (adaptive methods then run at a
+    /// `rtol`, `atol`: tolerances (default: a scenario's, rtol 1e-2 for radau5 and 1e-3 for the
+    /// other methods, and an absolute tolerance of 1e-3 of each component's characteristic
+    /// magnitude, `Model::state_scale`; a number sets one atol for every component); `step`: fixed step [s] (adaptive methods then run at a
     /// constant step); `gravity` [m/s²] overrides the model's; `motors_locked` holds the motors.
     #[new]
-    #[pyo3(signature = (model, integrator="radau5", rtol=flexkane::sim::scenario::DEFAULT_RTOL,
-        atol=None, step=None, gravity=None, motors_locked=false))]
+    #[pyo3(signature = (model, integrator="radau5", rtol=None, atol=None, step=None,
+        gravity=None, motors_locked=false))]
     fn py_new(
         model: &PyModel,
         integrator: &str,
-        rtol: f64,
+        rtol: Option<f64>,
         atol: Option<f64>,
         step: Option<f64>,
         gravity: Option<[f64; 3]>,
         motors_locked: bool,
     ) -> PyResult<Self> {
-        let mut config = flexkane::sim::scenario::default_integrator();
-        config.method = method(integrator)?;
-        config.common.rtol = rtol;
+        let mut config = flexkane::sim::scenario::default_integrator_for(method(integrator)?);
+        if let Some(r) = rtol {
+            config.common.rtol = r;
+        }
         if let Some(a) = atol {
             config.common.atol = Tolerance::Scalar(a);
         }

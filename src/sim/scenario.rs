@@ -82,22 +82,47 @@ fn default_duration() -> f64 {
 }
 
 /// The default integrator of a scenario: Radau IIA order 5 (stiff, adaptive, dense output) at
-/// engineering tolerances, rtol 1e-3 and `atol: {scaled: 1e-3}`: each modal coordinate resolved
-/// to 1e-3 of its link's characteristic deflection ([`Model::state_scale`]; README,
-/// "Integrators").
+/// engineering tolerances, rtol 1e-2 ([`RADAU5_DEFAULT_RTOL`]) and `atol: {scaled: 1e-3}`: each
+/// modal coordinate resolved to 1e-3 of its link's characteristic deflection
+/// ([`Model::state_scale`]; README, "Integrators").
 ///
 /// [`Model::state_scale`]: crate::Model::state_scale
 pub fn default_integrator() -> IntegratorConfig {
-    let mut config = IntegratorConfig::new(Method::Radau5);
-    config.common.rtol = DEFAULT_RTOL;
+    default_integrator_for(Method::Radau5)
+}
+
+/// The default integrator block for `method`: its own settings' defaults, rtol
+/// [`default_rtol`] and `atol: {scaled: 1e-3}`. What a scenario without an `integrator` block
+/// runs when the method is switched (`--integrator`, [`crate::study::Overrides::integrator`]).
+pub fn default_integrator_for(method: Method) -> IntegratorConfig {
+    let mut config = IntegratorConfig::new(method);
+    config.common.rtol = default_rtol(method);
     config.common.atol = Tolerance::Scaled(ScaledTolerance {
         scaled: DEFAULT_ATOL_SCALED,
     });
     config
 }
 
-/// The default relative tolerance of a scenario \[-\].
+/// The default relative tolerance of `method` \[-\]: [`RADAU5_DEFAULT_RTOL`] for radau5,
+/// [`DEFAULT_RTOL`] for every other method.
+pub fn default_rtol(method: Method) -> f64 {
+    match method {
+        Method::Radau5 => RADAU5_DEFAULT_RTOL,
+        _ => DEFAULT_RTOL,
+    }
+}
+
+/// The default relative tolerance of every method but radau5 \[-\].
 pub const DEFAULT_RTOL: f64 = 1e-3;
+/// The default relative tolerance of radau5 \[-\]. RADAU5 tightens the tolerances it is
+/// given (Hairer's transformation, `integrators/src/methods/radau5.rs`): it keeps the local
+/// error below atol' + rtol'·|y| with rtol' = 0.1·rtol^(2/3) and atol' = atol·rtol'/rtol, so
+/// at 1e-2 the relative part is 4.6e-3 and the absolute part 0.46 of the given atol (at 1e-3:
+/// 1e-3 and the atol itself). Against the converged references this takes the same accuracy
+/// as rtol 1e-3 at about four fifths of the work (README, "Default tolerances"); the other
+/// methods take rtol as it is, and at 1e-2 lose it (dopri5 on the paper robot held by its
+/// brakes: 926 % against 3.2 % at 1e-3).
+pub const RADAU5_DEFAULT_RTOL: f64 = 1e-2;
 /// The default absolute tolerance of a scenario, as a fraction of each state component's
 /// characteristic magnitude \[-\].
 pub const DEFAULT_ATOL_SCALED: f64 = 1e-3;

@@ -17,7 +17,9 @@ use serde_json::{json, Map, Value};
 use super::job::{run_scenario, JobError, JobOptions};
 use crate::output::table::Table;
 use crate::output::OutputError;
-use crate::sim::scenario::{MotorMode, Scenario, ScenarioError};
+use crate::sim::scenario::{
+    default_integrator, default_integrator_for, MotorMode, Scenario, ScenarioError,
+};
 
 /// The overrides of `flexkane simulate`, one field per command-line option (`None` / empty /
 /// `false`: keep the scenario's value).
@@ -29,7 +31,10 @@ pub struct Overrides {
     pub package_paths: Vec<PathBuf>,
     /// `--t-end`: simulated duration \[s\].
     pub t_end: Option<f64>,
-    /// `--integrator` (keeps the scenario's common settings).
+    /// `--integrator`: keeps the scenario's common settings, except that a scenario with the
+    /// default integrator block (none given) gets the new method's defaults
+    /// ([`crate::sim::scenario::default_integrator_for`]: radau5's rtol is 1e-2, the others'
+    /// 1e-3).
     pub integrator: Option<Method>,
     /// `--rtol`.
     pub rtol: Option<f64>,
@@ -70,9 +75,15 @@ pub fn apply_run_overrides(s: &mut Scenario, o: &Overrides, rec: &mut Map<String
         rec.insert("t_end".into(), json!(t));
     }
     if let Some(m) = o.integrator {
-        let common = s.integrator.common.clone();
-        s.integrator = IntegratorConfig::new(m);
-        s.integrator.common = common;
+        if s.integrator == default_integrator() {
+            // A scenario without an integrator block: the new method's own defaults (radau5's
+            // rtol is not the others', `default_rtol`).
+            s.integrator = default_integrator_for(m);
+        } else {
+            let common = s.integrator.common.clone();
+            s.integrator = IntegratorConfig::new(m);
+            s.integrator.common = common;
+        }
         rec.insert("integrator".into(), json!(m.name()));
     }
     if let Some(r) = o.rtol {
