@@ -118,8 +118,9 @@ pub const DEFAULT_RTOL: f64 = 1e-3;
 /// given (Hairer's transformation, `integrators/src/methods/radau5.rs`): it keeps the local
 /// error below atol' + rtol'·|y| with rtol' = 0.1·rtol^(2/3) and atol' = atol·rtol'/rtol, so
 /// at 1e-2 the relative part is 4.6e-3 and the absolute part 0.46 of the given atol (at 1e-3:
-/// 1e-3 and the atol itself). Against the converged references this takes the same accuracy
-/// as rtol 1e-3 at about four fifths of the work (README, "Default tolerances"); the other
+/// 1e-3 and the atol itself). Against the converged references every test stays within its
+/// bar (brakes on 0.41 → 0.51 %, at one tenth of g 0.29 → 0.40 %, the fall 0.56 → 0.58 %) at
+/// about four fifths of the work (README, "Default tolerances"); the other
 /// methods take rtol as it is, and at 1e-2 lose it (dopri5 on the paper robot held by its
 /// brakes: 926 % against 3.2 % at 1e-3).
 pub const RADAU5_DEFAULT_RTOL: f64 = 1e-2;
