@@ -93,7 +93,7 @@ pub fn default_integrator() -> IntegratorConfig {
 
 /// The default integrator block for `method`: its own settings' defaults, rtol
 /// [`default_rtol`] and `atol: {scaled: 1e-3}`. What a scenario without an `integrator` block
-/// runs when the method is switched (`--integrator`, [`crate::study::Overrides::integrator`]).
+/// runs when the method is switched (`--integrator`, [`crate::study::api::Overrides::integrator`]).
 pub fn default_integrator_for(method: Method) -> IntegratorConfig {
     let mut config = IntegratorConfig::new(method);
     config.common.rtol = default_rtol(method);
