@@ -860,8 +860,9 @@ impl PySimulator {
     /// A simulator at t = 0, q = 0, v = 0. `integrator`: a name of `flexkane integrators`;
     /// `rtol`, `atol`: tolerances (default: a scenario's, rtol 1e-2 for radau5 and 1e-3 for the
     /// other methods, and an absolute tolerance of 1e-3 of each component's characteristic
-    /// magnitude, `Model::state_scale`; a number sets one atol for every component); `step`: fixed step [s] (adaptive methods then run at a
-    /// constant step); `gravity` [m/s²] overrides the model's; `motors_locked` holds the motors.
+    /// magnitude, `Model::state_scale`; a number sets one atol for every component); `step`:
+    /// fixed step [s] (adaptive methods then run at a constant step); `gravity` [m/s²]
+    /// overrides the model's; `motors_locked` holds the motors.
     #[new]
     #[pyo3(signature = (model, integrator="radau5", rtol=None, atol=None, step=None,
         gravity=None, motors_locked=false))]
