@@ -13,7 +13,12 @@ given, one `flexkane simulate` under callgrind. Printed per run: millions of ins
 of link 2's tip deflection from tests/fixtures/reference/<case>.csv, % of the peak), accepted +
 rejected steps, f (forward-dynamics) and residual evaluations.
 
-Run: apt-get install valgrind; pip install numpy pyyaml; cargo build --release;
+Valgrind 3.19 cannot decode the AVX build of .cargo/config.toml (README, "Building"), so count a
+baseline build, which executes the same floating-point operations:
+     RUSTFLAGS="-C target-cpu=x86-64" CARGO_TARGET_DIR=target/baseline cargo build --release
+     python3 scripts/instructions.py --flexkane target/baseline/release/flexkane
+
+Run: apt-get install valgrind; pip install numpy pyyaml; (the build above);
      python3 scripts/instructions.py [--flexkane A[,B...]] [--modes 3] [--cases locked,fall]
                                      [--opts "--rtol 3e-3" --opts ""]
 Each --opts is one option set passed to `flexkane simulate` (default: none, the plain run).

@@ -19,6 +19,8 @@ pub struct BodyKinematics {
     pub(crate) origin_rot: Matrix3<f64>,
     /// Left Jacobian of the attachment's elastic rotation.
     pub(crate) jl: Matrix3<f64>,
+    /// The coefficients of `J̇_l·φ̇` at `phi_a` (`so3::exp_and_left_jacobian`).
+    pub(crate) jl_coefficients: [f64; 3],
     /// Elastic rotation vector at the attachment \[rad\], parent frame.
     pub(crate) phi_a: Vector3<f64>,
     /// Axis of the attachment's twist, `exp(φ_a)·a`, parent frame (zero without twist).

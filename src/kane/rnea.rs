@@ -109,10 +109,10 @@ fn positions_at_q(model: &Model, data: &mut Data) {
             }
         }
         let r_origin = joint.origin.rotation.to_rotation_matrix().into_inner();
-        let (e_rot, jl) = if pn > 0 {
-            (so3::exp(&phi_a), so3::left_jacobian(&phi_a))
+        let (e_rot, jl, jl_coefficients) = if pn > 0 {
+            so3::exp_and_left_jacobian(&phi_a)
         } else {
-            (Matrix3::identity(), Matrix3::identity())
+            (Matrix3::identity(), Matrix3::identity(), [0.0; 3])
         };
         // On a second-order parent bending in both directions the cross-section also turns
         // about the beam axis by the twist β = ½ eᵀK(x_a)e of a beam without torsional strain
@@ -151,6 +151,7 @@ fn positions_at_q(model: &Model, data: &mut Data) {
         b.pos = base + slide;
         b.origin_rot = origin_rot;
         b.jl = jl;
+        b.jl_coefficients = jl_coefficients;
         b.phi_a = phi_a;
         b.twist_axis = ta;
         b.slide = slide;
@@ -267,7 +268,8 @@ fn outward(model: &Model, data: &mut Data, v: &DVector<f64>, a: &DVector<f64>, o
         let (w_a, wd_a) = if pn > 0 {
             let w_e = b.jl * phid;
             let mut w_a = w_e;
-            let mut wd_a = b.jl * phidd + so3::left_jacobian_dot_times(&b.phi_a, &phid);
+            let mut wd_a = b.jl * phidd
+                + so3::left_jacobian_dot_times_with(&b.phi_a, &phid, b.jl_coefficients);
             if let Some(kt) = data.twist_attach[i].as_ref() {
                 // exp(β a) after exp(φ_a): ω += ta β̇, α += ta β̈ + ω_E × ta β̇.
                 let (mut bd, mut bdd) = (0.0, 0.0);

@@ -34,13 +34,19 @@ fn coefficients(theta: f64) -> (f64, f64, f64, f64) {
         )
     } else {
         let (s, c) = theta.sin_cos();
-        let t2 = theta * theta;
-        let a = (1.0 - c) / t2;
-        let b = (theta - s) / (t2 * theta);
-        let da = (theta * s - 2.0 * (1.0 - c)) / (t2 * t2);
-        let db = (theta * (1.0 - c) - 3.0 * (theta - s)) / (t2 * t2 * theta);
-        (a, b, da, db)
+        coefficients_from(theta, s, c)
     }
+}
+
+/// [`coefficients`] for `θ ≥ 1e-2` from `s = sin θ`, `c = cos θ`.
+#[inline]
+fn coefficients_from(theta: f64, s: f64, c: f64) -> (f64, f64, f64, f64) {
+    let t2 = theta * theta;
+    let a = (1.0 - c) / t2;
+    let b = (theta - s) / (t2 * theta);
+    let da = (theta * s - 2.0 * (1.0 - c)) / (t2 * t2);
+    let db = (theta * (1.0 - c) - 3.0 * (theta - s)) / (t2 * t2 * theta);
+    (a, b, da, db)
 }
 
 /// `exp([φ]×)` (Rodrigues), the rotation by the rotation vector `φ` \[rad\].
@@ -58,6 +64,40 @@ pub fn exp(phi: &Vector3<f64>) -> Matrix3<f64> {
         (theta.sin() / theta, (1.0 - theta.cos()) / (theta * theta))
     };
     Matrix3::identity() + k * s_over + k * k * a
+}
+
+/// `exp([φ]×)`, the left Jacobian `J_l(φ)` and the coefficients `(b, a'/θ, b'/θ)` that
+/// [`left_jacobian_dot_times_with`] takes, from one evaluation of sin and cos of `θ = |φ|`: what
+/// [`exp`], [`left_jacobian`] and [`left_jacobian_dot_times`] give, bit for bit, at a third of
+/// their trigonometry.
+#[inline]
+pub fn exp_and_left_jacobian(phi: &Vector3<f64>) -> (Matrix3<f64>, Matrix3<f64>, [f64; 3]) {
+    let theta = phi.norm();
+    let k = skew(phi);
+    let k2 = k * k;
+    let (s_over, (a, b, da, db)) = if theta < 1e-2 {
+        let t2 = theta * theta;
+        (1.0 - t2 / 6.0 + t2 * t2 / 120.0, coefficients(theta))
+    } else {
+        let (s, c) = theta.sin_cos();
+        (s / theta, coefficients_from(theta, s, c))
+    };
+    let exp = Matrix3::identity() + k * s_over + k2 * a;
+    let jl = Matrix3::identity() + k * a + k2 * b;
+    (exp, jl, [b, da, db])
+}
+
+/// [`left_jacobian_dot_times`] with the coefficients `(b, a'/θ, b'/θ)` of
+/// [`exp_and_left_jacobian`] at the same `φ`.
+#[inline]
+pub fn left_jacobian_dot_times_with(
+    phi: &Vector3<f64>,
+    phi_dot: &Vector3<f64>,
+    [b, da, db]: [f64; 3],
+) -> Vector3<f64> {
+    let pd = phi.dot(phi_dot);
+    let c = phi.cross(phi_dot);
+    c * (da * pd) + phi.cross(&c) * (db * pd) + phi_dot.cross(&c) * b
 }
 
 /// Left Jacobian `J_l(φ) = I + a [φ]× + b [φ]×²`.

@@ -216,6 +216,10 @@ struct Linear {
     mass: DMatrix<f64>,
     stiff: DMatrix<f64>,
     damp: DMatrix<f64>,
+    /// The rows `lo..hi` of each column of `stiff` outside which it is zero (a robot's K is
+    /// block diagonal: joint springs and each link's modal stiffness), set with it
+    /// ([`Linear::set_stiffness_rows`]); K·x skips the rest.
+    stiff_rows: Vec<(usize, usize)>,
     q: DVector<f64>,
     v: DVector<f64>,
     work: DVector<f64>,
@@ -239,10 +243,30 @@ impl Linear {
             mass: DMatrix::zeros(m, m),
             stiff: DMatrix::zeros(m, m),
             damp: DMatrix::zeros(m, m),
+            stiff_rows: vec![(0, 0); m],
             q: DVector::zeros(m),
             v: DVector::zeros(m),
             work: DVector::zeros(4 * m),
             cwork: DVector::zeros(nd),
+        }
+    }
+
+    /// Records the rows of each column of K outside which it is zero (after K is set).
+    fn set_stiffness_rows(&mut self) {
+        let m = self.stiff.nrows();
+        for (col, rows) in self
+            .stiff
+            .as_slice()
+            .chunks_exact(m.max(1))
+            .zip(self.stiff_rows.iter_mut())
+        {
+            *rows = match col.iter().position(|&x| x != 0.0) {
+                Some(lo) => (
+                    lo,
+                    m - col.iter().rev().position(|&x| x != 0.0).unwrap_or(0),
+                ),
+                None => (0, 0),
+            };
         }
     }
 
@@ -310,7 +334,7 @@ impl Linear {
                 } else {
                     mat_vec(&self.mass, r2, mr2);
                 }
-                mat_vec(&self.stiff, r1, kr1);
+                stiff_times(&self.stiff, &self.stiff_rows, r1, kr1);
                 for i in 0..m {
                     r2[i] = mr2[i] - kr1[i] / fac1;
                 }
@@ -349,8 +373,8 @@ impl Linear {
                     mat_vec(&self.mass, &re.as_slice()[m..], mr);
                     mat_vec(&self.mass, &im.as_slice()[m..], mi);
                 }
-                mat_vec(&self.stiff, &re.as_slice()[..m], kr);
-                mat_vec(&self.stiff, &im.as_slice()[..m], ki);
+                stiff_times(&self.stiff, &self.stiff_rows, &re.as_slice()[..m], kr);
+                stiff_times(&self.stiff, &self.stiff_rows, &im.as_slice()[..m], ki);
                 for i in 0..m {
                     self.cwork[i] = Complex::new(mr[i], mi[i]) - Complex::new(kr[i], ki[i]) * invc;
                 }
@@ -387,6 +411,20 @@ fn mat_vec(a: &DMatrix<f64>, x: &[f64], out: &mut [f64]) {
     }
 }
 
+/// out = K·x for a square column-major K whose column j is zero outside rows
+/// `rows[j].0..rows[j].1` ([`Linear::set_stiffness_rows`]).
+fn stiff_times(k: &DMatrix<f64>, rows: &[(usize, usize)], x: &[f64], out: &mut [f64]) {
+    let m = k.nrows();
+    out.fill(0.0);
+    for ((col, &(lo, hi)), &xj) in k.as_slice().chunks_exact(m.max(1)).zip(rows).zip(x) {
+        if xj != 0.0 {
+            for (o, &kij) in out[lo..hi].iter_mut().zip(&col[lo..hi]) {
+                *o += kij * xj;
+            }
+        }
+    }
+}
+
 /// The order in which the stages are evaluated: the middle one first, at the configuration the
 /// matrices' M was just taken at on a step that renews them (`prepare_linear_systems`), so that
 /// the system can reuse that position pass (a robot's `Data` keeps the last one).
@@ -405,7 +443,18 @@ fn stage_acceleration(
     s: usize,
     i: usize,
 ) -> f64 {
-    let (w1, w2, w3) = (w[0][i], w[1][i], w[2][i]);
+    stage_acceleration_of(w[0][i], w[1][i], w[2][i], (fac1, alphn, betan), s)
+}
+
+/// [`stage_acceleration`] from row `i`'s entries `(w₁, w₂, w₃)` of the transformed stages.
+#[inline(always)]
+fn stage_acceleration_of(
+    w1: f64,
+    w2: f64,
+    w3: f64,
+    (fac1, alphn, betan): (f64, f64, f64),
+    s: usize,
+) -> f64 {
     let (l1, l2, l3) = (fac1 * w1, alphn * w2 - betan * w3, betan * w2 + alphn * w3);
     T[s][0] * l1 + T[s][1] * l2 + T[s][2] * l3
 }
@@ -527,9 +576,10 @@ impl Radau5 {
     }
 
     fn scaled_norm(&self, v: &DVector<f64>) -> f64 {
+        let n = self.n;
         let mut s = 0.0;
-        for i in 0..self.n {
-            let r = v[i] / self.scal[i];
+        for (&x, &sc) in v.as_slice()[..n].iter().zip(&self.scal.as_slice()[..n]) {
+            let r = x / sc;
             s += r * r;
         }
         (s / self.n.max(1) as f64).sqrt()
@@ -569,6 +619,7 @@ impl Radau5 {
                     lin.q.copy_from(&self.y.rows(0, m));
                     lin.v.copy_from(&self.y.rows(m, m));
                     sys.tangents(self.t, &lin.q, &lin.v, &mut lin.stiff, &mut lin.damp)?;
+                    lin.set_stiffness_rows();
                     // M at the predicted middle stage (c₂ ≈ 0.64) of the step that makes the
                     // Jacobian: either form's contraction is set by how far the stages' M(q_s)
                     // are from the M of the matrices (module docs), and a contraction past
@@ -729,11 +780,26 @@ impl Radau5 {
         let cs = [self.k.c1, self.k.c2, 1.0];
         let shifts = self.shifts(h);
         let [q, v, a, res] = &mut self.stage;
+        let (y0, y1) = self.y.as_slice().split_at(m);
+        let [w1, w2, w3] = &self.w;
+        let wv = [
+            &w1.as_slice()[m..],
+            &w2.as_slice()[m..],
+            &w3.as_slice()[m..],
+        ];
         for s in STAGE_ORDER {
+            let (z0, z1) = self.z[s].as_slice().split_at(m);
+            let (qs, vs, as_) = (
+                &mut q.as_mut_slice()[..m],
+                &mut v.as_mut_slice()[..m],
+                &mut a.as_mut_slice()[..m],
+            );
+            let (y0, y1, z0, z1) = (&y0[..m], &y1[..m], &z0[..m], &z1[..m]);
+            let (wv1, wv2, wv3) = (&wv[0][..m], &wv[1][..m], &wv[2][..m]);
             for i in 0..m {
-                q[i] = self.y[i] + self.z[s][i];
-                v[i] = self.y[m + i] + self.z[s][m + i];
-                a[i] = stage_acceleration(&self.w, shifts, s, m + i);
+                qs[i] = y0[i] + z0[i];
+                vs[i] = y1[i] + z1[i];
+                as_[i] = stage_acceleration_of(wv1[i], wv2[i], wv3[i], shifts, s);
             }
             if !sys.residual(self.t + cs[s] * h, q, v, a, res)? {
                 return Ok(None);
@@ -759,21 +825,41 @@ impl Radau5 {
         // In the residual form the v rows hold M·(a(y_s) − a_s) ≈ −ρ_s already: their
         // transformed right-hand side is −T⁻¹ρ (module docs).
         let first_residual_row = if self.use_residual { n / 2 } else { n };
-        for i in 0..n {
-            let (f1, f2, f3) = (self.fz[0][i], self.fz[1][i], self.fz[2][i]);
-            let a1 = TI[0][0] * f1 + TI[0][1] * f2 + TI[0][2] * f3;
-            let a2 = TI[1][0] * f1 + TI[1][1] * f2 + TI[1][2] * f3;
-            let a3 = TI[2][0] * f1 + TI[2][1] * f2 + TI[2][2] * f3;
-            if i >= first_residual_row {
-                self.r[0][i] = -a1;
-                self.r[1][i] = -a2;
-                self.r[2][i] = -a3;
-                continue;
+        {
+            // On slices of length n: the loops carry no bounds checks and vectorize.
+            let [f1, f2, f3] = &self.fz;
+            let (f1, f2, f3) = (
+                &f1.as_slice()[..n],
+                &f2.as_slice()[..n],
+                &f3.as_slice()[..n],
+            );
+            let [w1, w2, w3] = &self.w;
+            let (w1, w2, w3) = (
+                &w1.as_slice()[..n],
+                &w2.as_slice()[..n],
+                &w3.as_slice()[..n],
+            );
+            let [r1, r2, r3] = &mut self.r;
+            let (r1, r2, r3) = (
+                &mut r1.as_mut_slice()[..n],
+                &mut r2.as_mut_slice()[..n],
+                &mut r3.as_mut_slice()[..n],
+            );
+            for i in 0..n {
+                let (f1, f2, f3) = (f1[i], f2[i], f3[i]);
+                let a1 = TI[0][0] * f1 + TI[0][1] * f2 + TI[0][2] * f3;
+                let a2 = TI[1][0] * f1 + TI[1][1] * f2 + TI[1][2] * f3;
+                let a3 = TI[2][0] * f1 + TI[2][1] * f2 + TI[2][2] * f3;
+                if i >= first_residual_row {
+                    r1[i] = -a1;
+                    r2[i] = -a2;
+                    r3[i] = -a3;
+                } else {
+                    r1[i] = a1 - fac1 * w1[i];
+                    r2[i] = a2 - alphn * w2[i] + betan * w3[i];
+                    r3[i] = a3 - betan * w2[i] - alphn * w3[i];
+                }
             }
-            let (w1, w2, w3) = (self.w[0][i], self.w[1][i], self.w[2][i]);
-            self.r[0][i] = a1 - fac1 * w1;
-            self.r[1][i] = a2 - alphn * w2 + betan * w3;
-            self.r[2][i] = a3 - betan * w2 - alphn * w3;
         }
         sys.stats.linear_solves += 2;
         let premultiplied = self.use_residual;
@@ -782,9 +868,10 @@ impl Radau5 {
         self.lin.solve_complex(r1, r2, premultiplied);
         sys.stats.newton_iterations += 1;
         let mut s = 0.0;
+        let scal = &self.scal.as_slice()[..n];
         for r in &self.r {
-            for i in 0..n {
-                let q = r[i] / self.scal[i];
+            for (&x, &sc) in r.as_slice()[..n].iter().zip(scal) {
+                let q = x / sc;
                 s += q * q;
             }
         }
@@ -829,14 +916,33 @@ impl Radau5 {
 
     /// `w += r` and the stage increments `z = T·w`.
     fn apply_increment(&mut self) {
-        for i in 0..self.n {
-            self.w[0][i] += self.r[0][i];
-            self.w[1][i] += self.r[1][i];
-            self.w[2][i] += self.r[2][i];
-            let (w1, w2, w3) = (self.w[0][i], self.w[1][i], self.w[2][i]);
-            for s in 0..3 {
-                self.z[s][i] = T[s][0] * w1 + T[s][1] * w2 + T[s][2] * w3;
-            }
+        let n = self.n;
+        let [w1, w2, w3] = &mut self.w;
+        let (w1, w2, w3) = (
+            &mut w1.as_mut_slice()[..n],
+            &mut w2.as_mut_slice()[..n],
+            &mut w3.as_mut_slice()[..n],
+        );
+        let [r1, r2, r3] = &self.r;
+        let (r1, r2, r3) = (
+            &r1.as_slice()[..n],
+            &r2.as_slice()[..n],
+            &r3.as_slice()[..n],
+        );
+        let [z1, z2, z3] = &mut self.z;
+        let (z1, z2, z3) = (
+            &mut z1.as_mut_slice()[..n],
+            &mut z2.as_mut_slice()[..n],
+            &mut z3.as_mut_slice()[..n],
+        );
+        for i in 0..n {
+            w1[i] += r1[i];
+            w2[i] += r2[i];
+            w3[i] += r3[i];
+            let (a, b, c) = (w1[i], w2[i], w3[i]);
+            z1[i] = T[0][0] * a + T[0][1] * b + T[0][2] * c;
+            z2[i] = T[1][0] * a + T[1][1] * b + T[1][2] * c;
+            z3[i] = T[2][0] * a + T[2][1] * b + T[2][2] * c;
         }
     }
 
