@@ -113,14 +113,35 @@ pub fn left_jacobian(phi: &Vector3<f64>) -> Matrix3<f64> {
 #[inline]
 pub fn left_jacobian_dot_times(phi: &Vector3<f64>, phi_dot: &Vector3<f64>) -> Vector3<f64> {
     let (_, b, da, db) = coefficients(phi.norm());
-    let pd = phi.dot(phi_dot);
-    let c = phi.cross(phi_dot);
-    c * (da * pd) + phi.cross(&c) * (db * pd) + phi_dot.cross(&c) * b
+    left_jacobian_dot_times_with(phi, phi_dot, [b, da, db])
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The position pass takes exp, J_l and the coefficients of J̇_l·φ̇ from one sin/cos: the
+    /// same numbers, to the bit, as the three functions each with its own, on both sides of
+    /// the series' switch at |φ| = 1e-2.
+    #[test]
+    fn exp_and_left_jacobian_are_the_separate_functions_bit_for_bit() {
+        let phi_dot = Vector3::new(0.3, -0.7, 1.1);
+        for phi in [
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1e-4, -3e-3, 2e-3),
+            Vector3::new(0.02, 0.05, -0.01),
+            Vector3::new(0.4, -1.2, 2.0),
+        ] {
+            let (e, jl, coefficients) = exp_and_left_jacobian(&phi);
+            assert_eq!(e, exp(&phi), "exp at {phi:?}");
+            assert_eq!(jl, left_jacobian(&phi), "J_l at {phi:?}");
+            assert_eq!(
+                left_jacobian_dot_times_with(&phi, &phi_dot, coefficients),
+                left_jacobian_dot_times(&phi, &phi_dot),
+                "J̇_l·φ̇ at {phi:?}"
+            );
+        }
+    }
 
     /// The angular velocity of R(t) = exp(φ(t)) satisfies Ṙ Rᵀ = [J_l φ̇]×, and its derivative
     /// matches J_l φ̈ + J̇_l φ̇ (central differences along a smooth path), for small and large φ.

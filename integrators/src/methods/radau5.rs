@@ -411,6 +411,25 @@ fn mat_vec(a: &DMatrix<f64>, x: &[f64], out: &mut [f64]) {
     }
 }
 
+/// The first `n` entries of each of three stage vectors, as slices (loops over them carry no
+/// bounds checks and vectorize).
+#[inline(always)]
+fn heads(v: &[DVector<f64>; 3], n: usize) -> [&[f64]; 3] {
+    let [a, b, c] = v;
+    [&a.as_slice()[..n], &b.as_slice()[..n], &c.as_slice()[..n]]
+}
+
+/// [`heads`], mutable.
+#[inline(always)]
+fn heads_mut(v: &mut [DVector<f64>; 3], n: usize) -> [&mut [f64]; 3] {
+    let [a, b, c] = v;
+    [
+        &mut a.as_mut_slice()[..n],
+        &mut b.as_mut_slice()[..n],
+        &mut c.as_mut_slice()[..n],
+    ]
+}
+
 /// out = K·x for a square column-major K whose column j is zero outside rows
 /// `rows[j].0..rows[j].1` ([`Linear::set_stiffness_rows`]).
 fn stiff_times(k: &DMatrix<f64>, rows: &[(usize, usize)], x: &[f64], out: &mut [f64]) {
@@ -827,24 +846,9 @@ impl Radau5 {
         let first_residual_row = if self.use_residual { n / 2 } else { n };
         {
             // On slices of length n: the loops carry no bounds checks and vectorize.
-            let [f1, f2, f3] = &self.fz;
-            let (f1, f2, f3) = (
-                &f1.as_slice()[..n],
-                &f2.as_slice()[..n],
-                &f3.as_slice()[..n],
-            );
-            let [w1, w2, w3] = &self.w;
-            let (w1, w2, w3) = (
-                &w1.as_slice()[..n],
-                &w2.as_slice()[..n],
-                &w3.as_slice()[..n],
-            );
-            let [r1, r2, r3] = &mut self.r;
-            let (r1, r2, r3) = (
-                &mut r1.as_mut_slice()[..n],
-                &mut r2.as_mut_slice()[..n],
-                &mut r3.as_mut_slice()[..n],
-            );
+            let [f1, f2, f3] = heads(&self.fz, n);
+            let [w1, w2, w3] = heads(&self.w, n);
+            let [r1, r2, r3] = heads_mut(&mut self.r, n);
             for i in 0..n {
                 let (f1, f2, f3) = (f1[i], f2[i], f3[i]);
                 let a1 = TI[0][0] * f1 + TI[0][1] * f2 + TI[0][2] * f3;
@@ -917,24 +921,9 @@ impl Radau5 {
     /// `w += r` and the stage increments `z = T·w`.
     fn apply_increment(&mut self) {
         let n = self.n;
-        let [w1, w2, w3] = &mut self.w;
-        let (w1, w2, w3) = (
-            &mut w1.as_mut_slice()[..n],
-            &mut w2.as_mut_slice()[..n],
-            &mut w3.as_mut_slice()[..n],
-        );
-        let [r1, r2, r3] = &self.r;
-        let (r1, r2, r3) = (
-            &r1.as_slice()[..n],
-            &r2.as_slice()[..n],
-            &r3.as_slice()[..n],
-        );
-        let [z1, z2, z3] = &mut self.z;
-        let (z1, z2, z3) = (
-            &mut z1.as_mut_slice()[..n],
-            &mut z2.as_mut_slice()[..n],
-            &mut z3.as_mut_slice()[..n],
-        );
+        let [w1, w2, w3] = heads_mut(&mut self.w, n);
+        let [r1, r2, r3] = heads(&self.r, n);
+        let [z1, z2, z3] = heads_mut(&mut self.z, n);
         for i in 0..n {
             w1[i] += r1[i];
             w2[i] += r2[i];
